@@ -3,6 +3,7 @@ malformed and fuzzed requests, and CURVE refusal of unauthorised clients."""
 
 from __future__ import annotations
 
+import math
 import socket
 import time
 
@@ -118,6 +119,29 @@ def test_pause_holds_the_reference_and_resume_continues_it_without_a_jump():
     events = [(k, text) for k, kind, text in run.log.events if kind == "remote"]
     assert events[0][0] == kp and "paused" in events[0][1]
     assert events[-1][0] == kr and "resumed" in events[-1][1]
+
+
+def test_a_paused_reference_has_zero_derivatives_and_resumes_with_them():
+    run = make_run(n_ticks=400)
+    loop = run.loop
+
+    def hook(k, rec):
+        if k == 99:
+            loop.pause_reference()
+        elif k == 299:
+            loop.resume_reference()
+
+    loop.hooks.append(hook)
+    run.start()
+    run.join()
+    refs = loop.controller.refs
+    assert len(refs) == 400
+    held = refs[100:300]
+    assert {r.x for r in held} == {refs[99].x}  # held where it was at the pause
+    assert all(r.dx == 0.0 and r.ddx == 0.0 and r.dddx == 0.0 for r in held)
+    # before the pause and after the resume the sine moves: 0.05 m at 0.5 Hz has |dx| up to 0.157 m/s
+    assert abs(refs[99].dx) > 0.1 and abs(refs[300].dx) > 0.1
+    assert refs[300].dx == pytest.approx(0.05 * math.pi * math.cos(math.pi * 0.1), rel=1e-9)  # t_ref = 0.1 s
 
 
 def test_mark_writes_an_event_into_the_log():

@@ -72,8 +72,10 @@ class SineReference:
 class PController:
     def __init__(self, kp: float = 20.0) -> None:
         self.kp = kp
+        self.refs: list[Reference] = []  # the reference handed to each update
 
     def update(self, meas: Measurement, ref: Reference) -> float:
+        self.refs.append(ref)
         return self.kp * (ref.x - meas.x)
 
     def saturated(self, u: float) -> None:

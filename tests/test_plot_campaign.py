@@ -18,7 +18,9 @@ def bars(ax, label):
 
 
 def widths(container):
-    return [p.get_width() for p in container.patches]
+    """Where each bar ends (the value it shows; on the log axis every bar starts at its left edge);
+    0 for a condition without a bar."""
+    return [p.get_x() + p.get_width() if p.get_width() > 0 else 0.0 for p in container.patches]
 
 
 def panel(fig, key):
@@ -37,7 +39,8 @@ def test_rmse_bars_per_condition(fig):
     # the made-up emulator means and the thesis's Table 6.5 values, in mm; no run -> no bar
     assert widths(bars(ax, "emulator")) == pytest.approx([2.50, 1.30, 20.0, 0.0])
     assert widths(bars(ax, "thesis (rig)")) == pytest.approx([1.94, 1.11, 10.2, 4.31])
-    assert ax.get_xlabel() == "RMSE (mm)"
+    assert ax.get_xlabel() == "RMSE (mm, log scale)"
+    assert ax.get_xscale() == "log" and ax.get_xlim()[0] == pytest.approx(1.0)  # a decade below 1.11 mm
     assert "no run" in [t.get_text() for t in ax.texts]
     # conditions read top to bottom in the campaign's order
     ys = [p.get_y() for p in bars(ax, "emulator").patches]
@@ -57,7 +60,7 @@ def test_sse_panel_only_has_the_multistep_conditions(fig):
     assert [t.get_text() for t in ax.get_yticklabels()] == ["dabsmc-multistep", "pid-multistep"]
     assert widths(bars(ax, "emulator")) == pytest.approx([0.60, 0.0])
     assert widths(bars(ax, "thesis (rig)")) == pytest.approx([0.53, 2.29])
-    assert ax.get_xlabel() == "SSE (mm)"
+    assert ax.get_xlabel() == "SSE (mm, log scale)"
 
 
 def test_title_says_how_the_numbers_were_made(fig):
@@ -77,7 +80,7 @@ def test_muscle_campaign_in_degrees(tmp_path):
     row.update(rmse_mean=0.12 * deg, rmse_maxdev=0.01 * deg, thesis_rmse=0.09 * deg, thesis_rmse_maxdev=0.002 * deg)
     f = campaign_figure(load_campaign(write_campaign(tmp_path, [row], actuator="muscles")))
     ax = panel(f, "rmse")
-    assert ax.get_xlabel() == "RMSE (deg)"
+    assert ax.get_xlabel() == "RMSE (deg, log scale)"
     assert widths(bars(ax, "emulator")) == pytest.approx([0.12])
 
 

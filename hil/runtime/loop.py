@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 from typing import Callable
 
 from hil.controllers.interface import Controller
+from hil.signals.values import Reference
 from hil.errors import EXIT_INTERRUPTED, EXIT_LINK, EXIT_OK, EXIT_SAFETY, HilError, LinkError, SafetyError
 from hil.runtime.timing_stats import StageTimes
 
@@ -103,6 +104,8 @@ class Loop:
         meas = self.chain.measure(sample, t)
         c2 = now()
         ref = self.reference.at(self.reference_time(k))
+        if self._paused_at is not None:  # a held reference does not move: its derivatives are zero
+            ref = Reference(ref.x, 0.0, 0.0, 0.0)
         c3 = now()
         u = self.controller.update(meas, ref)
         u_sat = u if not (u > self.u_max or u < -self.u_max) else math.copysign(self.u_max, u)

@@ -3,13 +3,16 @@
 Horizontal grouped bars, one group per condition in the campaign's order, so long condition
 names stay readable; the SSE panel sits under the RMSE panel with the same bar thickness: the emulator's mean over the seeds (error bar: largest deviation from it)
 and the thesis's mean over its five rig tests (error bar: its largest deviation). The SSE panel
-appears when any condition has an SSE (the multistep reference). Axes labels: ``"rmse"`` and
+appears when any condition has an SSE (the multistep reference). The value axes are
+logarithmic, every bar starting at a decade below the smallest value, so that sub-millimetre
+bars stay readable next to PID's tens of millimetres. Axes labels: ``"rmse"`` and
 ``"sse"`` (:data:`CAMPAIGN_PANELS`); the bar containers are labelled ``"emulator"`` and
 ``"thesis"``.
 """
 
 from __future__ import annotations
 
+import math
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -31,6 +34,12 @@ CAMPAIGN_FIGURE = "campaign.png"
 _BAR = 0.38
 
 
+def _floor(values) -> float:
+    """The log axis' left edge: a decade boundary below the smallest positive value."""
+    pos = values[np.isfinite(values) & (values > 0)]
+    return 10.0 ** (math.floor(math.log10(pos.min())) if pos.size else -1)
+
+
 def _bars(ax, names, emu, emu_dev, thesis, thesis_dev, unit: str, what: str) -> None:
     y = np.arange(len(names), dtype=float)
     nan = float("nan")
@@ -39,26 +48,38 @@ def _bars(ax, names, emu, emu_dev, thesis, thesis_dev, unit: str, what: str) -> 
         return np.array([nan if v is None else v for v in values], dtype=float)
 
     e, ed, t, td = arr(emu), arr(emu_dev), arr(thesis), arr(thesis_dev)
+    # log scale: a PID at 20-28 mm beside sub-millimetre bars would flatten them on a linear axis.
+    # Every bar starts at the axis' left edge; its right end is the value.
+    lo = _floor(np.concatenate([e, t]))
     err_kw = {"elinewidth": 0.8, "capsize": 2.0, "ecolor": "#333333"}
-    ax.barh(y - _BAR / 2, np.nan_to_num(e), _BAR, xerr=np.where(np.isnan(ed), 0.0, ed),
-            color=COLORS["emulator"], label="emulator", error_kw=err_kw)
-    ax.barh(y + _BAR / 2, np.nan_to_num(t), _BAR, xerr=np.where(np.isnan(td), 0.0, td),
-            color=COLORS["thesis"], label="thesis (rig)", error_kw=err_kw)
-    # value labels at the bar ends (after the error bar); "no run" where a condition has none
-    span = np.nanmax(np.concatenate([e + np.nan_to_num(ed), t + np.nan_to_num(td), [0.0]]))
-    pad = 0.01 * span if span > 0 else 0.01
-    for yi, v, dv in zip(y, e, ed):
+
+    def draw(offset, values, devs, color, label):
+        ok = np.isfinite(values) & (values > lo)
+        width = np.where(ok, values - lo, 0.0)
+        dev = np.where(np.isfinite(devs) & ok, devs, 0.0)
+        lower = np.minimum(dev, np.where(ok, values - lo, 0.0) * 0.999)  # never below the axis
+        ax.barh(y + offset, width, _BAR, left=lo, xerr=np.vstack([lower, dev]), color=color, label=label,
+                error_kw=err_kw)
+        return dev
+
+    ed0 = draw(-_BAR / 2, e, ed, COLORS["emulator"], "emulator")
+    td0 = draw(_BAR / 2, t, td, COLORS["thesis"], "thesis (rig)")
+    ends = np.concatenate([e + ed0, t + td0])
+    span = np.nanmax(np.where(np.isfinite(ends), ends, lo))
+    # value labels just right of the bar ends (after the error bar); "no run" where a condition has none
+    for yi, v, dv in zip(y, e, ed0):
         text = "no run" if np.isnan(v) else f"{v:.2f}"
-        ax.text((0 if np.isnan(v) else v + np.nan_to_num(dv)) + pad, yi - _BAR / 2, text, va="center",
+        ax.text((lo if np.isnan(v) else v + dv) * 1.06, yi - _BAR / 2, text, va="center",
                 fontsize=7, color=COLORS["emulator"])
-    for yi, v, dv in zip(y, t, td):
+    for yi, v, dv in zip(y, t, td0):
         text = "—" if np.isnan(v) else f"{v:.2f}"
-        ax.text((0 if np.isnan(v) else v + np.nan_to_num(dv)) + pad, yi + _BAR / 2, text, va="center",
+        ax.text((lo if np.isnan(v) else v + dv) * 1.06, yi + _BAR / 2, text, va="center",
                 fontsize=7, color="#555555")
     ax.set_yticks(y, names)
     ax.invert_yaxis()
-    ax.set_xlim(0, span * 1.2 if span > 0 else 1.0)  # room for the value labels
-    ax.set_xlabel(f"{what} ({unit})")
+    ax.set_xscale("log")
+    ax.set_xlim(lo, span * 3.0)  # room for the value labels
+    ax.set_xlabel(f"{what} ({unit}, log scale)")
     ax.grid(axis="y", visible=False)
     legend(ax)
 

@@ -30,7 +30,7 @@ def three(tmp_path_factory):
 
 def test_labels_say_what_differs_and_the_title_what_is_shared(three):
     labels, common = run_labels(three)
-    assert labels == ["DAB-SMC", "SMC", "PID"]
+    assert labels == ["DAB-SMC (thesis estimators)", "SMC (thesis estimators)", "PID (thesis estimators)"]
     assert common == ["5/3-way proportional valve", "9 kg", "sine 80 mm, 0.5 Hz"]
 
 
@@ -44,7 +44,7 @@ def test_labels_fall_back_to_other_config_keys_then_names(tmp_path):
     # different laws: their gains are not compared (each law has its own)
     g = load_run(make_run(tmp_path, "pid", controller="pid", gains={"kp": 75.0}))
     h = load_run(make_run(tmp_path, "smc", controller="smc", gains={"lambda": 10.0}))
-    assert run_labels([g, h])[0] == ["PID", "SMC"]
+    assert run_labels([g, h])[0] == ["PID (thesis estimators)", "SMC (thesis estimators)"]
     many = [load_run(make_run(tmp_path, f"m{i}", gains={k: float(i) for k in "abcde"})) for i in (1, 2)]
     assert run_labels(many)[0] == ["gains.a=1, gains.b=1, gains.c=1, +2 more", "gains.a=2, gains.b=2, gains.c=2, +2 more"]
     e = load_run(make_run(tmp_path, "seeded", seed=1, dirname="s1"))
@@ -64,13 +64,14 @@ def test_panels_lines_and_friction_estimates(three):
     assert [ax.get_label() for ax in fig.axes] == ["position", "error", "control", "friction"]
     pos = panel(fig, "position")
     # one reference for all (they share it), one line per run with its RMSE
-    assert labels_of(pos) == ["DAB-SMC (RMSE 1.94 mm)", "SMC (RMSE 1.94 mm)", "PID (RMSE 10.2 mm)",
+    t = " (thesis estimators)"
+    assert labels_of(pos) == [f"DAB-SMC{t} (RMSE 1.94 mm)", f"SMC{t} (RMSE 1.94 mm)", f"PID{t} (RMSE 10.2 mm)",
                               "reference $x_d$"]
     ref = [ln for ln in pos.get_lines() if ln.get_label() == "reference $x_d$"][0]
     assert np.max(ref.get_ydata()) == pytest.approx(1e3 * AMP["cylinder"], rel=1e-3)
-    assert labels_of(panel(fig, "error")) == ["DAB-SMC", "SMC", "PID"]
+    assert labels_of(panel(fig, "error")) == [f"DAB-SMC{t}", f"SMC{t}", f"PID{t}"]
     # only the DAB-SMC run logged a friction estimate
-    assert labels_of(panel(fig, "friction")) == ["DAB-SMC"]
+    assert labels_of(panel(fig, "friction")) == [f"DAB-SMC{t}"]
     assert panel(fig, "friction").get_ylabel() == "friction estimate $\\hat F_f$ (N)"
     assert panel(fig, "control").get_xlabel() == "" and panel(fig, "friction").get_xlabel() == "time (s)"
     assert [t.get_text() for t in fig.texts][:2] == ["Comparison of 3 runs",
@@ -108,4 +109,4 @@ def test_plot_compare_writes_the_file(three, tmp_path):
     out = plot_compare([r.path for r in three[:2]], tmp_path / "c.svg", window=(0.5, 1.5))
     text = out.read_text()
     assert "Comparison of 2 runs" in text
-    assert "DAB-SMC (RMSE 1.94 mm)" in text
+    assert "DAB-SMC (thesis estimators) (RMSE 1.94 mm)" in text

@@ -243,7 +243,7 @@ def test_internals_figure_has_a_panel_per_internal_or_group_and_overlays_the_tru
     assert yrange(z.get_lines()[2])[1] == pytest.approx(1e3 * BRISTLE_M, rel=1e-2)
     assert yrange(z.get_lines()[1])[1] == pytest.approx(1.1e3 * BRISTLE_M, rel=1e-2)
     assert one(fig, "ctrl/sigma0").get_ylabel() == "sigma0 (N/m)"
-    assert "DAB-SMC internals" in texts(fig)[0]
+    assert "DAB-SMC (thesis estimators) internals" in texts(fig)[0]  # the synthetic run has the default regressions
 
 
 def test_pid_internals_group_the_terms_and_draw_the_flag(tmp_path):

@@ -122,7 +122,7 @@ def test_load_run_describes_the_run(tmp_path):
     assert (run.name, run.actuator, run.valves, run.controller) == ("desc", "cylinder", "3/2", "dabsmc")
     assert run.load_mass == 16.0 and run.model_load_mass == 9.0
     assert run.load_text() == "16 kg (model 9 kg)"
-    assert run.controller_text() == "DAB-SMC"
+    assert run.controller_text() == "DAB-SMC (thesis estimators)"  # the synthetic config: 20-point regressions
     assert run.valves_text() == "two 3/2-way PWM valves"
     assert run.output_channels == ("valve1/command_v", "valve2/command_v")
     assert run.ctrl_keys == ("Ff_hat", "windup_hold")

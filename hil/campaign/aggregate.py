@@ -44,7 +44,7 @@ STAT_METRICS = ("rmse", "sse", "max_abs_error", "saturated_fraction", "u_rms", "
 
 #: results.csv columns, in order (SI: m or rad, kg, Hz, V; fractions 0..1)
 COLUMNS = (
-    "condition", "actuator", "controller", "valves", "reference", "load_mass", "model_load_mass", "frequency_hz",
+    "condition", "actuator", "controller", "label", "valves", "reference", "load_mass", "model_load_mass", "frequency_hz",
     "n_runs", "n_ok",
     "rmse_mean", "rmse_maxdev", "sse_mean", "sse_maxdev", "max_abs_error_mean", "max_abs_error_maxdev",
     "saturated_fraction_mean", "saturated_fraction_max", "u_rms_mean", "u_rms_maxdev",
@@ -217,7 +217,7 @@ def results_markdown(results: dict) -> str:
     for row in results["conditions"]:
         sat = row["saturated_fraction_mean"]
         cells = [
-            row["condition"], row["controller"], row["valves"], row["reference"],
+            row["condition"], row.get("label") or row["controller"], row["valves"], row["reference"],
             f"{row['load_mass']:g}", f"{row['model_load_mass']:g}",
             "—" if row["frequency_hz"] is None else f"{row['frequency_hz']:g}",
             _pm(row["rmse_mean"], row["rmse_maxdev"], scale, digits),

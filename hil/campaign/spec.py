@@ -36,6 +36,7 @@ from hil.campaign.thesis_values import ThesisValue, ThesisValues, load_thesis_va
 from hil.config.experiment_config import ExperimentConfig, anchor_paths, resolve_config
 from hil.runtime.assembly import check_config
 from hil.errors import ConfigError
+from hil.results.labels import controller_label
 from hil.config.validation import Strict, load_yaml, set_path, validate
 
 __all__ = [
@@ -178,10 +179,12 @@ class Condition:
     frequency_hz: float | None         # sine only
     duration_s: float
     thesis: ThesisValue | None = None
+    label: str = ""                    # the law and its estimators (hil.results.labels.controller_label)
 
     def describe(self) -> dict:
         """The condition's descriptive columns (results tables)."""
         return {"condition": self.name, "actuator": self.actuator, "controller": self.controller,
+                "label": self.label or self.controller,
                 "valves": self.valves, "reference": self.reference, "load_mass": self.load_mass,
                 "model_load_mass": self.model_load_mass, "frequency_hz": self.frequency_hz}
 
@@ -400,7 +403,7 @@ def _build_condition(d: _Draft, spec: CampaignFile, where: Path, overrides: list
         reference=cfg.reference.kind, load_mass=float(rig.load_mass),
         model_load_mass=float(model_load if model_load is not None else rig.load_mass),
         frequency_hz=cfg.reference.frequency_hz if cfg.reference.kind == "sine" else None,
-        duration_s=cfg.loop.duration_s,
+        duration_s=cfg.loop.duration_s, label=controller_label(cfg.model_dump()),
     )
     if d.thesis is None:
         return cond

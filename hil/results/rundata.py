@@ -26,6 +26,7 @@ from hil.runtime import metrics as _metrics
 from hil.runtime.assembly import nominal_model
 from hil.signals.reference import make_reference
 from hil.log import LOG_FILENAME, LogData, read_log
+from hil.results.labels import CONTROLLER_NAMES, controller_label, controller_name
 from hil.results.units import DisplayUnits, display_units
 
 __all__ = ["RunData", "load_run", "RunNotFound", "controller_name", "CONTROLLER_NAMES", "VALVE_NAMES",
@@ -122,8 +123,9 @@ class RunData:
         return self.summary.get("exit_reason")
 
     def controller_text(self) -> str:
-        """The law as the thesis names it (``"DAB-SMC"``, ``"PID"``), or the user class's name."""
-        return controller_name(self.controller)
+        """The law and its estimators (:func:`hil.results.labels.controller_label`: ``"DAB-SMC + ESO"``,
+        ``"PID (thesis estimators)"``), or the user class's name; the bare law without a stored config."""
+        return controller_label(self.config) if self.config else controller_name(self.controller)
 
     def valves_text(self) -> str:
         """``"5/3-way proportional valve"``, ``"two 3/2-way PWM valves"``, ``"four 2/2-way PWM valves"``."""
@@ -189,18 +191,8 @@ class RunData:
             return None
 
 
-#: display names of the built-in laws
-CONTROLLER_NAMES = {"pid": "PID", "smc": "SMC", "bsmc": "B-SMC", "dabsmc": "DAB-SMC", "constant": "constant command",
-                    "none": "open loop"}
 #: display names of the valve circuits
 VALVE_NAMES = {"5/3": "5/3-way proportional valve", "3/2": "two 3/2-way PWM valves", "2/2": "four 2/2-way PWM valves"}
-
-
-def controller_name(kind: str) -> str:
-    """Display name of ``controller.kind``: the thesis's abbreviation, or a user class's name."""
-    if kind in CONTROLLER_NAMES:
-        return CONTROLLER_NAMES[kind]
-    return kind.rpartition(":")[2] or kind
 
 
 def _fmt(value: float) -> str:

@@ -27,7 +27,7 @@ from typing import Any, Mapping, Sequence
 
 from hil.errors import HilError
 from hil.results.units import display_units
-from hil.results.rundata import controller_name
+from hil.results.labels import controller_name
 from hil.results.rundata import load_run
 
 __all__ = [
@@ -385,7 +385,9 @@ def campaign_row(row: Mapping[str, Any], scale: float) -> dict[str, Any]:
     """One condition's row of the campaign table (display units); ratios are emulator / thesis."""
     out: dict[str, Any] = {k: row.get(k) for k in ("condition", "controller", "valves", "reference",
                                                    "load_mass", "model_load_mass", "frequency_hz")}
-    if isinstance(out["controller"], str):
+    if isinstance(row.get("label"), str):
+        out["controller"] = row["label"]  # the law and its estimators (hil.results.labels)
+    elif isinstance(out["controller"], str):
         out["controller"] = controller_name(out["controller"])
     for key, src in (("rmse", "rmse_mean"), ("rmse_maxdev", "rmse_maxdev"), ("sse", "sse_mean"),
                      ("sse_maxdev", "sse_maxdev"), ("thesis_rmse", "thesis_rmse"),

@@ -1,11 +1,11 @@
-# B-SMC (DAB-SMC with the friction compensation off) on the cylinder, 5/3 valve, 9 kg, multiple-step input.
+# B-SMC + ESO (DAB-SMC with the friction compensation off) on the cylinder, 5/3 valve, 9 kg, multiple-step input.
 # Same gains and estimators as configs/cylinder-dabsmc-multistep.yaml; only the LuGre observer is off
 # (thesis Table 6.5, 'without FC').
 # Run it:   hil run configs/cylinder-bsmc-multistep.yaml --endpoint inproc://
 # Campaign overrides: --set rig.load_mass=16 (rig and model),
 #   --set rig.load_mass=16 --set controller.model.load_mass=9 (load mismatch).
 name: cylinder-bsmc-multistep
-description: "B-SMC (DAB-SMC with the friction compensation off) on the cylinder, 5/3 valve, 9 kg, multiple-step input."
+description: "B-SMC + ESO (DAB-SMC with the friction compensation off) on the cylinder, 5/3 valve, 9 kg, multiple-step input."
 seed: 1
 rig:
   actuator: cylinder

@@ -1,11 +1,11 @@
-# B-SMC (DAB-SMC with the friction compensation off) on the cylinder, 5/3 valve, 9 kg, 0.1 Hz sine of 0.1 m.
+# B-SMC + ESO (DAB-SMC with the friction compensation off) on the cylinder, 5/3 valve, 9 kg, 0.1 Hz sine of 0.1 m.
 # Same gains and estimators as configs/cylinder-dabsmc-sine.yaml; only the LuGre observer is off
 # (thesis Table 6.5, 'without FC').
 # Run it:   hil run configs/cylinder-bsmc-sine.yaml --endpoint inproc://
 # Campaign overrides: --set reference.frequency_hz=0.2, --set rig.load_mass=16 (rig and model),
 #   --set rig.load_mass=16 --set controller.model.load_mass=9 (load mismatch).
 name: cylinder-bsmc-sine
-description: "B-SMC (DAB-SMC with the friction compensation off) on the cylinder, 5/3 valve, 9 kg, 0.1 Hz sine of 0.1 m."
+description: "B-SMC + ESO (DAB-SMC with the friction compensation off) on the cylinder, 5/3 valve, 9 kg, 0.1 Hz sine of 0.1 m."
 seed: 1
 rig:
   actuator: cylinder

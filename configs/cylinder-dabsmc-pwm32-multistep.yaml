@@ -1,11 +1,11 @@
-# DAB-SMC on the cylinder with two 3/2-way PWM valves (20 Hz carrier), 9 kg, multiple-step input.
+# DAB-SMC + ESO on the cylinder with two 3/2-way PWM valves (20 Hz carrier), 9 kg, multiple-step input.
 # Same gains and estimators as configs/cylinder-dabsmc-multistep.yaml (thesis Table 6.5, PWM rows);
 # the law uses the circuit's own k_v (0.32e-3 m/V) in u = A_v/(w k_v).
 # Run it:   hil run configs/cylinder-dabsmc-pwm32-multistep.yaml --endpoint inproc://
 # Campaign overrides: --set rig.load_mass=16 (rig and model),
 #   --set rig.load_mass=16 --set controller.model.load_mass=9 (load mismatch).
 name: cylinder-dabsmc-pwm32-multistep
-description: "DAB-SMC on the cylinder with two 3/2-way PWM valves (20 Hz carrier), 9 kg, multiple-step input."
+description: "DAB-SMC + ESO on the cylinder with two 3/2-way PWM valves (20 Hz carrier), 9 kg, multiple-step input."
 seed: 1
 rig:
   actuator: cylinder

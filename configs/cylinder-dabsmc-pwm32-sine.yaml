@@ -1,11 +1,11 @@
-# DAB-SMC on the cylinder with two 3/2-way PWM valves (20 Hz carrier), 9 kg, 0.1 Hz sine of 0.1 m.
+# DAB-SMC + ESO on the cylinder with two 3/2-way PWM valves (20 Hz carrier), 9 kg, 0.1 Hz sine of 0.1 m.
 # Same gains and estimators as configs/cylinder-dabsmc-sine.yaml (thesis Table 6.5, PWM rows);
 # the law uses the circuit's own k_v (0.32e-3 m/V) in u = A_v/(w k_v).
 # Run it:   hil run configs/cylinder-dabsmc-pwm32-sine.yaml --endpoint inproc://
 # Campaign overrides: --set reference.frequency_hz=0.2, --set rig.load_mass=16 (rig and model),
 #   --set rig.load_mass=16 --set controller.model.load_mass=9 (load mismatch).
 name: cylinder-dabsmc-pwm32-sine
-description: "DAB-SMC on the cylinder with two 3/2-way PWM valves (20 Hz carrier), 9 kg, 0.1 Hz sine of 0.1 m."
+description: "DAB-SMC + ESO on the cylinder with two 3/2-way PWM valves (20 Hz carrier), 9 kg, 0.1 Hz sine of 0.1 m."
 seed: 1
 rig:
   actuator: cylinder

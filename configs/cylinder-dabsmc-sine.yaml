@@ -1,12 +1,12 @@
-# DAB-SMC on the cylinder, 5/3 valve, 9 kg, 0.1 Hz sine of 0.1 m (thesis Tables 6.3/6.5, nominal row).
+# DAB-SMC + ESO on the cylinder, 5/3 valve, 9 kg, 0.1 Hz sine of 0.1 m (thesis Tables 6.3/6.5, nominal row).
 # Thesis gains (Table 6.1); estimators for the emulator's encoder: the force-balance acceleration and
-# a 4 Hz motion observer instead of the double regression (why: docs/controllers.md;
+# a 4 Hz motion observer (ESO: a third-order extended-state observer) instead of the double regression (why: docs/controllers.md;
 # the thesis's own estimators: configs/cylinder-dabsmc-thesis-sine.yaml).
 # Run it:   hil run configs/cylinder-dabsmc-sine.yaml --endpoint inproc://
 # Campaign overrides: --set reference.frequency_hz=0.2, --set rig.load_mass=16 (rig and model),
 #   --set rig.load_mass=16 --set controller.model.load_mass=9 (load mismatch).
 name: cylinder-dabsmc-sine
-description: "DAB-SMC on the cylinder, 5/3 valve, 9 kg, 0.1 Hz sine of 0.1 m (thesis Tables 6.3/6.5, nominal row)."
+description: "DAB-SMC + ESO on the cylinder, 5/3 valve, 9 kg, 0.1 Hz sine of 0.1 m (thesis Tables 6.3/6.5, nominal row)."
 seed: 1
 rig:
   actuator: cylinder

@@ -1,11 +1,11 @@
-# DAB-SMC on the cylinder exactly as in the thesis: Table 6.1 gains, 20-point regressions for velocity and acceleration.
+# DAB-SMC (thesis estimators) on the cylinder exactly as in the thesis: Table 6.1 gains, 20-point regressions for velocity and acceleration.
 # On the emulator this chatters at the command limits (docs/controllers.md); the same gains with
 # the emulator's estimators: configs/cylinder-dabsmc-multistep.yaml.
 # Run it:   hil run configs/cylinder-dabsmc-thesis-multistep.yaml --endpoint inproc://
 # Campaign overrides: --set rig.load_mass=16 (rig and model),
 #   --set rig.load_mass=16 --set controller.model.load_mass=9 (load mismatch).
 name: cylinder-dabsmc-thesis-multistep
-description: "DAB-SMC on the cylinder exactly as in the thesis: Table 6.1 gains, 20-point regressions for velocity and acceleration."
+description: "DAB-SMC (thesis estimators) on the cylinder exactly as in the thesis: Table 6.1 gains, 20-point regressions for velocity and acceleration."
 seed: 1
 rig:
   actuator: cylinder

@@ -1,11 +1,11 @@
-# SMC (integral sliding surface) on the cylinder, 5/3 valve, 9 kg, multiple-step input.
+# SMC + ESO (integral sliding surface) on the cylinder, 5/3 valve, 9 kg, multiple-step input.
 # Thesis gains (Table 6.1), the same estimators as configs/cylinder-dabsmc-multistep.yaml (the motion
 # observer's disturbance estimate stands in for the friction SMC does not model).
 # Run it:   hil run configs/cylinder-smc-multistep.yaml --endpoint inproc://
 # Campaign overrides: --set rig.load_mass=16 (rig and model),
 #   --set rig.load_mass=16 --set controller.model.load_mass=9 (load mismatch).
 name: cylinder-smc-multistep
-description: "SMC (integral sliding surface) on the cylinder, 5/3 valve, 9 kg, multiple-step input."
+description: "SMC + ESO (integral sliding surface) on the cylinder, 5/3 valve, 9 kg, multiple-step input."
 seed: 1
 rig:
   actuator: cylinder

@@ -1,11 +1,11 @@
-# SMC (integral sliding surface) on the cylinder, 5/3 valve, 9 kg, 0.1 Hz sine of 0.1 m.
+# SMC + ESO (integral sliding surface) on the cylinder, 5/3 valve, 9 kg, 0.1 Hz sine of 0.1 m.
 # Thesis gains (Table 6.1), the same estimators as configs/cylinder-dabsmc-sine.yaml (the motion
 # observer's disturbance estimate stands in for the friction SMC does not model).
 # Run it:   hil run configs/cylinder-smc-sine.yaml --endpoint inproc://
 # Campaign overrides: --set reference.frequency_hz=0.2, --set rig.load_mass=16 (rig and model),
 #   --set rig.load_mass=16 --set controller.model.load_mass=9 (load mismatch).
 name: cylinder-smc-sine
-description: "SMC (integral sliding surface) on the cylinder, 5/3 valve, 9 kg, 0.1 Hz sine of 0.1 m."
+description: "SMC + ESO (integral sliding surface) on the cylinder, 5/3 valve, 9 kg, 0.1 Hz sine of 0.1 m."
 seed: 1
 rig:
   actuator: cylinder

@@ -1,11 +1,11 @@
-# B-SMC (DAB-SMC with the hysteresis compensation off) on the muscles, 5/3 valve, 2.2 kg, multiple-step input.
+# B-SMC + ESO (DAB-SMC with the hysteresis compensation off) on the muscles, 5/3 valve, 2.2 kg, multiple-step input.
 # Same gains and estimators as configs/muscles-dabsmc-multistep.yaml; only the LuGre observer is off
 # (thesis Table 7.4, 'without hysteresis compensation').
 # Run it:   hil run configs/muscles-bsmc-multistep.yaml --endpoint inproc://
 # Campaign overrides: --set rig.load_mass=3.3 (rig and model),
 #   --set rig.load_mass=3.3 --set controller.model.load_mass=2.2 (load mismatch).
 name: muscles-bsmc-multistep
-description: "B-SMC (DAB-SMC with the hysteresis compensation off) on the muscles, 5/3 valve, 2.2 kg, multiple-step input."
+description: "B-SMC + ESO (DAB-SMC with the hysteresis compensation off) on the muscles, 5/3 valve, 2.2 kg, multiple-step input."
 seed: 1
 rig:
   actuator: muscles

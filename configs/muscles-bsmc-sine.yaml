@@ -1,11 +1,11 @@
-# B-SMC (DAB-SMC with the hysteresis compensation off) on the muscles, 5/3 valve, 2.2 kg, 0.1 Hz sine of 0.1 rad.
+# B-SMC + ESO (DAB-SMC with the hysteresis compensation off) on the muscles, 5/3 valve, 2.2 kg, 0.1 Hz sine of 0.1 rad.
 # Same gains and estimators as configs/muscles-dabsmc-sine.yaml; only the LuGre observer is off
 # (thesis Table 7.4, 'without hysteresis compensation').
 # Run it:   hil run configs/muscles-bsmc-sine.yaml --endpoint inproc://
 # Campaign overrides: --set reference.frequency_hz=0.2, --set rig.load_mass=3.3 (rig and model),
 #   --set rig.load_mass=3.3 --set controller.model.load_mass=2.2 (load mismatch).
 name: muscles-bsmc-sine
-description: "B-SMC (DAB-SMC with the hysteresis compensation off) on the muscles, 5/3 valve, 2.2 kg, 0.1 Hz sine of 0.1 rad."
+description: "B-SMC + ESO (DAB-SMC with the hysteresis compensation off) on the muscles, 5/3 valve, 2.2 kg, 0.1 Hz sine of 0.1 rad."
 seed: 1
 rig:
   actuator: muscles

@@ -1,12 +1,12 @@
-# DAB-SMC on the muscles, 5/3 valve, 2.2 kg, multiple-step input (thesis Tables 7.3/7.4, nominal row).
+# DAB-SMC + ESO on the muscles, 5/3 valve, 2.2 kg, multiple-step input (thesis Tables 7.3/7.4, nominal row).
 # Thesis gains (Table 7.1); estimators for the emulator's encoder: the force-balance acceleration and
-# a 1 Hz motion observer instead of the double regression (why: docs/controllers.md;
+# a 1 Hz motion observer (ESO: a third-order extended-state observer) instead of the double regression (why: docs/controllers.md;
 # the thesis's own estimators: configs/muscles-dabsmc-thesis-multistep.yaml).
 # Run it:   hil run configs/muscles-dabsmc-multistep.yaml --endpoint inproc://
 # Campaign overrides: --set rig.load_mass=3.3 (rig and model),
 #   --set rig.load_mass=3.3 --set controller.model.load_mass=2.2 (load mismatch).
 name: muscles-dabsmc-multistep
-description: "DAB-SMC on the muscles, 5/3 valve, 2.2 kg, multiple-step input (thesis Tables 7.3/7.4, nominal row)."
+description: "DAB-SMC + ESO on the muscles, 5/3 valve, 2.2 kg, multiple-step input (thesis Tables 7.3/7.4, nominal row)."
 seed: 1
 rig:
   actuator: muscles

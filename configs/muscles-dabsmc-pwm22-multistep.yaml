@@ -1,11 +1,11 @@
-# DAB-SMC on the muscles with four 2/2-way PWM valves (20 Hz carrier), 2.2 kg, multiple-step input.
+# DAB-SMC + ESO on the muscles with four 2/2-way PWM valves (20 Hz carrier), 2.2 kg, multiple-step input.
 # Same gains and estimators as configs/muscles-dabsmc-multistep.yaml (thesis Table 7.4, PWM rows);
 # the law uses the circuit's own k_v (0.32e-3 m/V) in u = A_v/(w k_v).
 # Run it:   hil run configs/muscles-dabsmc-pwm22-multistep.yaml --endpoint inproc://
 # Campaign overrides: --set rig.load_mass=3.3 (rig and model),
 #   --set rig.load_mass=3.3 --set controller.model.load_mass=2.2 (load mismatch).
 name: muscles-dabsmc-pwm22-multistep
-description: "DAB-SMC on the muscles with four 2/2-way PWM valves (20 Hz carrier), 2.2 kg, multiple-step input."
+description: "DAB-SMC + ESO on the muscles with four 2/2-way PWM valves (20 Hz carrier), 2.2 kg, multiple-step input."
 seed: 1
 rig:
   actuator: muscles

@@ -1,11 +1,11 @@
-# DAB-SMC on the muscles with two 3/2-way PWM valves (20 Hz carrier), 2.2 kg, 0.1 Hz sine of 0.1 rad.
+# DAB-SMC + ESO on the muscles with two 3/2-way PWM valves (20 Hz carrier), 2.2 kg, 0.1 Hz sine of 0.1 rad.
 # Same gains and estimators as configs/muscles-dabsmc-sine.yaml (thesis Table 7.4, PWM rows);
 # the law uses the circuit's own k_v (0.32e-3 m/V) in u = A_v/(w k_v).
 # Run it:   hil run configs/muscles-dabsmc-pwm32-sine.yaml --endpoint inproc://
 # Campaign overrides: --set reference.frequency_hz=0.2, --set rig.load_mass=3.3 (rig and model),
 #   --set rig.load_mass=3.3 --set controller.model.load_mass=2.2 (load mismatch).
 name: muscles-dabsmc-pwm32-sine
-description: "DAB-SMC on the muscles with two 3/2-way PWM valves (20 Hz carrier), 2.2 kg, 0.1 Hz sine of 0.1 rad."
+description: "DAB-SMC + ESO on the muscles with two 3/2-way PWM valves (20 Hz carrier), 2.2 kg, 0.1 Hz sine of 0.1 rad."
 seed: 1
 rig:
   actuator: muscles

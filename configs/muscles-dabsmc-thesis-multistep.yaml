@@ -1,11 +1,11 @@
-# DAB-SMC on the muscles exactly as in the thesis: Table 7.1 gains, 20-point regressions for velocity and acceleration.
+# DAB-SMC (thesis estimators) on the muscles exactly as in the thesis: Table 7.1 gains, 20-point regressions for velocity and acceleration.
 # On the emulator this chatters at the command limits (docs/controllers.md); the same gains with
 # the emulator's estimators: configs/muscles-dabsmc-multistep.yaml.
 # Run it:   hil run configs/muscles-dabsmc-thesis-multistep.yaml --endpoint inproc://
 # Campaign overrides: --set rig.load_mass=3.3 (rig and model),
 #   --set rig.load_mass=3.3 --set controller.model.load_mass=2.2 (load mismatch).
 name: muscles-dabsmc-thesis-multistep
-description: "DAB-SMC on the muscles exactly as in the thesis: Table 7.1 gains, 20-point regressions for velocity and acceleration."
+description: "DAB-SMC (thesis estimators) on the muscles exactly as in the thesis: Table 7.1 gains, 20-point regressions for velocity and acceleration."
 seed: 1
 rig:
   actuator: muscles

@@ -1,11 +1,11 @@
-# SMC (integral sliding surface) on the muscles, 5/3 valve, 2.2 kg, multiple-step input.
+# SMC + ESO (integral sliding surface) on the muscles, 5/3 valve, 2.2 kg, multiple-step input.
 # Thesis gains (Table 7.1), the same estimators as configs/muscles-dabsmc-multistep.yaml (the motion
 # observer's disturbance estimate stands in for the friction SMC does not model).
 # Run it:   hil run configs/muscles-smc-multistep.yaml --endpoint inproc://
 # Campaign overrides: --set rig.load_mass=3.3 (rig and model),
 #   --set rig.load_mass=3.3 --set controller.model.load_mass=2.2 (load mismatch).
 name: muscles-smc-multistep
-description: "SMC (integral sliding surface) on the muscles, 5/3 valve, 2.2 kg, multiple-step input."
+description: "SMC + ESO (integral sliding surface) on the muscles, 5/3 valve, 2.2 kg, multiple-step input."
 seed: 1
 rig:
   actuator: muscles

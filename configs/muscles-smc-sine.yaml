@@ -1,11 +1,11 @@
-# SMC (integral sliding surface) on the muscles, 5/3 valve, 2.2 kg, 0.1 Hz sine of 0.1 rad.
+# SMC + ESO (integral sliding surface) on the muscles, 5/3 valve, 2.2 kg, 0.1 Hz sine of 0.1 rad.
 # Thesis gains (Table 7.1), the same estimators as configs/muscles-dabsmc-sine.yaml (the motion
 # observer's disturbance estimate stands in for the friction SMC does not model).
 # Run it:   hil run configs/muscles-smc-sine.yaml --endpoint inproc://
 # Campaign overrides: --set reference.frequency_hz=0.2, --set rig.load_mass=3.3 (rig and model),
 #   --set rig.load_mass=3.3 --set controller.model.load_mass=2.2 (load mismatch).
 name: muscles-smc-sine
-description: "SMC (integral sliding surface) on the muscles, 5/3 valve, 2.2 kg, 0.1 Hz sine of 0.1 rad."
+description: "SMC + ESO (integral sliding surface) on the muscles, 5/3 valve, 2.2 kg, 0.1 Hz sine of 0.1 rad."
 seed: 1
 rig:
   actuator: muscles

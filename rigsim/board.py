@@ -92,6 +92,11 @@ class VirtualBoard:
         self.encoder = EncoderModel(board.encoder.counts_per_rev, board.encoder.timer_hz)
         self.watchdog_s = float(board.watchdog_s)
         self._rng = np.random.Generator(np.random.PCG64(self.seed))
+        sensors = self.plant.params.sensors
+        n_sub, h = self.plant.substeps_for(self.dt)
+        #: encoder latency in plant substeps; transducer latency in sample periods (fractional)
+        self._enc_lag = int(round(sensors.encoder_delay / h))
+        self._p_lag = sensors.pressure_delay / self.dt
         self.reset()
 
     # -- lifecycle -------------------------------------------------------------------------
@@ -102,6 +107,8 @@ class VirtualBoard:
         self._rng = np.random.Generator(np.random.PCG64(self.seed))
         self.plant.reset(p0=self.rig.p0, x0=0.0)
         self.encoder.reset(self.plant.coordinate())
+        self._coord_lag = np.full(self._enc_lag, self.plant.coordinate())  # the encoder's view, late
+        self._p_history: list[tuple[float, float]] = []
         self.tick = 0
         self.out_volts = self._neutral.copy()
         self.last_write_tick = 0
@@ -175,11 +182,28 @@ class VirtualBoard:
         u = self.out_volts - self._neutral
         t0 = self.plant.t
         coords = self.plant.advance(u, self.dt)
+        if self._enc_lag:  # sensors.encoder_delay: the encoder sees the angle of enc_lag substeps ago
+            stream = np.concatenate([self._coord_lag, coords])
+            coords, self._coord_lag = stream[:len(coords)], stream[len(coords):]
         self.encoder.feed(t0, self.dt / len(coords), coords)
         self.tick += 1
         self.latest = self._take_sample()
 
     # -- inputs ----------------------------------------------------------------------------
+    def _delayed_pressures(self, state: Mapping[str, float]) -> dict[str, float]:
+        """p1, p2 as the transducers report them: the true values ``sensors.pressure_delay`` ago,
+        linearly interpolated between sample instants (the first sample's before the run)."""
+        hist = self._p_history
+        hist.append((state["p1"], state["p2"]))
+        keep = int(self._p_lag) + 2
+        if len(hist) > keep:
+            del hist[0]
+        m = int(self._p_lag)
+        frac = self._p_lag - m
+        newer = hist[max(len(hist) - 1 - m, 0)]
+        older = hist[max(len(hist) - 2 - m, 0)]
+        return {"p1": (1.0 - frac) * newer[0] + frac * older[0], "p2": (1.0 - frac) * newer[1] + frac * older[1]}
+
     def _take_sample(self) -> InputSample:
         """Sample the inputs at the current instant t_k (noise drawn from the board's generator).
 
@@ -187,9 +211,10 @@ class VirtualBoard:
         same values, as on a hardware-timed board."""
         state = self.plant.truth()
         noise = self._rng.standard_normal(len(self._inputs))
+        seen = {**state, **self._delayed_pressures(state)} if self._p_lag > 0.0 else state
         analog = {}
         for i, c in enumerate(self._inputs):
-            v = c.pa_to_volts(state[c.signal]) + c.noise_v * noise[i]
+            v = c.pa_to_volts(seen[c.signal]) + c.noise_v * noise[i]
             analog[c.name] = quantise(v, c.range_v[0], c.range_v[1], c.bits)
         enc = self.encoder.sample(self.t)
         return InputSample(

@@ -51,18 +51,21 @@ from hil.models._jit import njit, uncached
 from hil.models.friction import friction_kernel
 from hil.models.params import (
     FR_KARNOPP,
+    FR_LUGRE,
     I_ACTUATOR,
     I_COORD,
     I_F_S,
     I_FR_MODEL,
     I_N_VALVES,
     I_STOP,
+    I_STOP_RELEASE,
     I_TAU,
     I_V_EPS,
     PlantParams,
 )
 from hil.models.dynamics import N_DYN, N_STATE, Y_X, dynamics, friction_term, initial_state
-from hil.models.valves import spool_relax, supply_pressure
+from hil.models.valve_timing import CommandTiming
+from hil.models.valves import spool_relax, supply_pressure, valve_supply_pressure
 
 __all__ = ["Plant", "DEFAULT_SUBSTEP", "TRUTH_KEYS"]
 
@@ -180,6 +183,9 @@ def _substep(y, held, t, h, u, nv, e_half, e_full, prm, w, y0, scratch, fric):
             _rk4_part(y, 0, t, frac * remaining, u, nv, prm, w, fric)
             y[0] = side * stop
             y[1] = 0.0
+            if prm[I_STOP_RELEASE] != 0.0 and int(prm[I_FR_MODEL]) == FR_LUGRE:
+                y[4] = 0.0  # the stop arrests the rod: the bristles relax (friction.stop_release)
+                y[5] = 0.0
             held = side
         t += frac * remaining
         remaining -= frac * remaining
@@ -261,6 +267,7 @@ class Plant:
                     f"must be >= (F_s + F_c)*h/M = {need:.3g} m/s for the substep h = {self.substep:g} s, "
                     f"got {params.friction.v_eps!r}", path=f"{params.prefix}.friction.v_eps")
         self._u = np.zeros(4)
+        self.timing = CommandTiming(params.valve, self.n_valves)  # dead time, delays, minimum on-time
         self._dy = np.zeros(N_STATE)
         self._p0 = 0.35e6
         self.reset(p0=p0, x0=x0)
@@ -280,6 +287,7 @@ class Plant:
         # starting on a stop: held there until the force balance pulls it off (checked every substep)
         self._held = 0 if abs(x0) < stop else (1 if x0 > 0 else -1)
         self._u[:] = 0.0
+        self.timing.reset()
         self.t = 0.0
 
     def substeps_for(self, dt: float) -> tuple[int, float]:
@@ -300,10 +308,22 @@ class Plant:
             u = (u,)
         if len(u) != self.n_valves:
             raise ValueError(f"expected {self.n_valves} valve command(s), got {len(u)}")
-        self._u[: self.n_valves] = u
         n = max(1, int(round(dt / self.substep)))
         coord = np.empty(n)
-        held = self._kernel(self._y, self._held, self.t, self._u, n, dt / n, self._prm, coord)
+        if not self.timing.active:
+            self._u[: self.n_valves] = u
+            held = self._kernel(self._y, self._held, self.t, self._u, n, dt / n, self._prm, coord)
+        else:  # the spools see the commands late (hil.models.valve_timing): the tick in pieces
+            if not all(math.isfinite(x) for x in u):
+                held = 99
+            else:
+                self.timing.command(self.t, u)
+                held, k0, h = self._held, 0, dt / n
+                for n_piece, seen in self.timing.pieces(self.t, n, h):
+                    self._u[: self.n_valves] = seen
+                    held = self._kernel(self._y, held, self.t + k0 * h, self._u, n_piece, h, self._prm,
+                                        coord[k0:k0 + n_piece])
+                    k0 += n_piece
         if held == 99:
             raise ValueError(f"valve commands must be finite, got {list(u)}")
         self._held = held
@@ -330,7 +350,8 @@ class Plant:
         t (s); x, v, a: position, rate and acceleration (m, m/s, m/s² or rad, rad/s, rad/s²; a = 0
         while held at a stop); p1, p2 (Pa, absolute); z1, z2: friction states (m; z2 = 0 for the
         cylinder); friction: F_f (N) or T_f (N·m); load: F_L or T_L; applied: F_0 = F_a − P_atm·A_r −
-        F_L or T_0 = T_a − T_L; actuation: F_a = P_1·A_1 − P_2·A_2 (N) or T_a (N·m); p_supply (Pa);
+        F_L or T_0 = T_a − T_L; actuation: F_a = P_1·A_1 − P_2·A_2 (N) or T_a (N·m); p_supply: the
+        pressure at the valves' supply port (Pa; less than P_s under flow with a supply line resistance);
         held: 0, +1, −1; xv1..xv4: spool positions (m), 0 for valves the circuit does not have.
         """
         y = self._y
@@ -344,10 +365,16 @@ class Plant:
         out = {
             "t": self.t, "x": x, "v": v, "a": 0.0 if self._held != 0 else acc, "p1": p1, "p2": p2,
             "z1": z1, "z2": z2, "friction": f_f, "load": f_l, "applied": f_0, "actuation": act,
-            "p_supply": supply_pressure(self.t, prm), "held": float(self._held),
+            "p_supply": valve_supply_pressure(y[6:], p1, p2, *self._volumes(x), supply_pressure(self.t, prm), prm),
+            "held": float(self._held),
             "xv1": xv1, "xv2": xv2, "xv3": xv3, "xv4": xv4,
         }
         return out
+
+    def _volumes(self, x: float) -> tuple[float, float]:
+        if self._prm[I_ACTUATOR] == 0.0:
+            return _cyl.volumes(x, self._prm)
+        return _mus.volumes(x, self._prm)
 
     def __repr__(self) -> str:
         p = self.params

@@ -138,7 +138,8 @@ def test_actuator_dispatch_matches_modules():
     assert actuator.atm_offset(CYL) == pytest.approx(0.1e6 * 2e-4) and actuator.atm_offset(MUS) == 0.0
     assert actuator.external_load(0.1, MUS) == muscles.load_torque(0.1, MUS)
     assert actuator.external_load_dx(0.1, CYL) == cylinder.load_force_dx(0.1, CYL)
-    assert actuator.model_terms(0.1, 0.4e6, 0.3e6, MUS) == muscles.model_terms(0.1, 0.4e6, 0.3e6, MUS)
+    # the same function through the dispatch; compiled inline there, it may round differently in the last bit
+    assert actuator.model_terms(0.1, 0.4e6, 0.3e6, MUS) == pytest.approx(muscles.model_terms(0.1, 0.4e6, 0.3e6, MUS), rel=1e-14)
     assert actuator.volumes(0.1, CYL) == cylinder.volumes(0.1, CYL)
     assert actuator.volume_rates(0.1, 0.2, MUS) == muscles.volume_rates(0.1, 0.2, MUS)
     assert actuator.inertia(MUS) == pytest.approx(1.3 + 2.2 * 0.77**2)

@@ -64,7 +64,7 @@ def test_overrides_apply_and_are_recorded():
         ({"gas": {"T": "hot"}}, "plant.gas.T: must be a number, got 'hot'"),
         ({"gas": {"T": float("nan")}}, "plant.gas.T: must be finite"),
         ({"gas": 3}, "plant.gas: must be a mapping of parameters, got 3"),
-        ({"gass": {}}, "plant.gass: unknown parameter group; allowed: beam, cylinder, friction, gas, valve"),
+        ({"gass": {}}, "plant.gass: unknown parameter group; allowed: beam, cylinder, friction, gas, sensors, valve"),
         ({"muscles": {"I_0": 2.0}}, "plant.muscles: group applies to the muscles, this plant is the cylinder"),
         ({"gas": {"P_s": 0.9e5}}, "plant.gas.P_s: must be > P_atm (100000 Pa), got 90000.0"),
         ({"gas": {"n_poly": 1.5}}, "plant.gas.n_poly: must be <= gamma (1.4), got 1.5"),

@@ -62,6 +62,9 @@ class NominalModel:
         self.sigma_0, self.sigma_1, self.sigma_2 = f.sigma_0, f.sigma_1, f.sigma_2
         self.F_s, self.F_c, self.v_s = f.F_s, f.F_c, f.v_s
         self._psi_choked_supply = params.valve.C_d * self.p_s * float(self.prm[I_PSI_K])
+        # the floor's scale where both C_i vanish (two slack muscles below P_atm, tension only)
+        c1, c2, _ = _act.model_terms(0.0, self.p_s, self.p_s, self.prm)
+        self._c_slack = abs(float(c1)) + abs(float(c2))
 
     # -- mechanics ------------------------------------------------------------------------
     def actuation(self, x: float, p1: float, p2: float) -> float:
@@ -103,14 +106,16 @@ class NominalModel:
                   c1: float | None = None, c2: float | None = None) -> tuple[float, float, float]:
         """(C_1·ψ_1 + C_2·ψ_2, ψ_1, ψ_2) with the paths chosen by the sign of ``numerator``.
 
-        The gain is floored at :data:`FLOW_GAIN_FLOOR`·(C_1 + C_2)·Ψ_choked(P_s) (> 0), so
+        The gain is floored at :data:`FLOW_GAIN_FLOOR`·(C_1 + C_2)·Ψ_choked(P_s) (> 0; where both
+        C_i are 0, two slack muscles, the C_i at mid-position with both at P_s stand in), so
         ``numerator / gain`` always has the numerator's sign. Pass C_1, C_2 if already computed.
         """
         if c1 is None or c2 is None:
             c1, c2, _ = self.terms(x, p1, p2)
         psi1, psi2 = self.flow_paths(numerator >= 0.0, p1, p2)
         gain = c1 * psi1 + c2 * psi2
-        floor = FLOW_GAIN_FLOOR * (abs(c1) + abs(c2)) * self._psi_choked_supply
+        scale = abs(c1) + abs(c2)
+        floor = FLOW_GAIN_FLOOR * (scale if scale > 0.0 else self._c_slack) * self._psi_choked_supply
         return (gain if gain > floor else floor), psi1, psi2
 
     def command(self, area: float) -> float:
@@ -121,14 +126,15 @@ class NominalModel:
     def contact_arms(self, x: float, v: float) -> tuple[tuple[float, ...], tuple[float, ...]]:
         """((a_i), (da_i/dt)): contact i slides at v_i = a_i·ẋ and adds a_i·F_fi to the friction.
 
-        Cylinder: one contact, a = 1. Muscles: a_1 = r_s·cos(φ_s − θ), a_2 = r_s·cos(φ_s + θ)
-        (m), da_1/dt = r_s·sin(φ_s − θ)·θ̇, da_2/dt = −r_s·sin(φ_s + θ)·θ̇ (m/s).
+        Cylinder: one contact, a = 1. Muscles: the model's torque arms (:func:`hil.models.muscles.lever_arms`;
+        thesis: a_1 = r_s·cos(φ_s − θ), a_2 = r_s·cos(φ_s + θ) (m), da_1/dt = r_s·sin(φ_s − θ)·θ̇,
+        da_2/dt = −r_s·sin(φ_s + θ)·θ̇ (m/s)).
         """
         if self.is_cylinder:
             return (1.0,), (0.0,)
         a1, a2 = _mus.lever_arms(x, self.prm)
-        m = self.params.muscles
-        return (float(a1), float(a2)), (m.r_s * math.sin(m.phi_s - x) * v, -m.r_s * math.sin(m.phi_s + x) * v)
+        d1, d2 = _mus.lever_arm_slopes(x, self.prm)
+        return (float(a1), float(a2)), (float(d1) * v, float(d2) * v)
 
     def lugre_g(self, v: float) -> float:
         """LuGre g(v) (m) of the nominal friction parameters."""

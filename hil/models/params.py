@@ -11,13 +11,14 @@ Overrides are a nested mapping ``{group: {name: value}}`` (a rig file's ``plant:
 controller's ``controller.model`` section). The groups, all in SI units:
 
 ===========  =========================================================================
-``gas``      supply and air: ``P_s P_atm R T gamma P_cr n_poly ripple_amp ripple_freq``
-``valve``    the selected valve circuit: ``w k_v C_d tau u_max deadband leak_area``
-             (defaults are that circuit's column of the valve table)
+``gas``      supply and air: ``P_s P_atm R T gamma P_cr n_poly ripple_amp ripple_freq line_resistance``
+``valve``    the selected valve circuit: ``w k_v C_d tau u_max deadband leak_area dead_time
+             open_delay close_delay min_on_time`` (defaults are that circuit's column of the valve table)
 ``cylinder`` ``M_p A_1 A_2 V_01 V_02 L phi_p`` (cylinder plants only)
-``muscles``  ``I_0 L_0 b n r_s phi_s theta_max`` (muscle plants only)
-``beam``     the beam carrying the external mass: ``r_a r_b g``
-``friction`` ``model sigma_0 sigma_1 sigma_2 v_s F_s F_c v_eps`` (defaults per actuator)
+``muscles``  ``I_0 L_0 b n r_s phi_s theta_max torque_arms tension_only`` (muscle plants only)
+``beam``     the beam carrying the external mass: ``r_a r_b g load_mass_basis``
+``friction`` ``model sigma_0 sigma_1 sigma_2 v_s F_s F_c v_eps stop_release`` (defaults per actuator)
+``sensors``  ``pressure_delay encoder_delay``: latency of the transducers and of the encoder (s)
 ===========  =========================================================================
 
 A bad key or value raises :class:`hil.errors.ConfigError` naming the key path
@@ -47,6 +48,7 @@ __all__ = [
     "MuscleParams",
     "BeamParams",
     "FrictionParams",
+    "SensorParams",
     "PlantParams",
     "plant_params",
     "parameter_table",
@@ -62,8 +64,9 @@ __all__ = [
 ]
 
 
-def _p(default: Any, unit: str, doc: str, **bounds: float) -> Any:
-    """A parameter field: default, unit, one-line doc and bounds (gt, ge, lt, le)."""
+def _p(default: Any, unit: str, doc: str, **bounds: Any) -> Any:
+    """A parameter field: default, unit, one-line doc and bounds (gt, ge, lt, le), or for a text
+    field its allowed values (``choices``); a field whose default is a bool takes true/false."""
     return field(default=default, metadata={"unit": unit, "doc": doc, **bounds})
 
 
@@ -82,6 +85,9 @@ class GasParams:
     )
     ripple_amp: float = _p(0.0, "Pa", "supply ripple amplitude: P_s(t) = P_s + amp sin(2 pi f t)", ge=0.0)
     ripple_freq: float = _p(0.0, "Hz", "supply ripple frequency", ge=0.0)
+    line_resistance: float = _p(
+        0.0, "Pa s/kg", "supply line: the valves see P_s - line_resistance * (mass flow drawn from the supply); "
+        "0: a stiff supply", ge=0.0)
 
 
 @dataclass(frozen=True)
@@ -95,6 +101,12 @@ class ValveParams:
     u_max: float = _p(5.0, "V", "command range +-u_max; the spool saturates at |x_v| <= k_v u_max", gt=0.0)
     deadband: float = _p(0.0, "V", "spool overlap as a command dead band: no opening while |x_v| < k_v deadband", ge=0.0)
     leak_area: float = _p(0.0, "m^2", "leak area of each chamber to supply and to exhaust, always open", ge=0.0)
+    dead_time: float = _p(0.0, "s", "transport delay of every command change before the spool moves", ge=0.0, le=0.1)
+    open_delay: float = _p(0.0, "s", "extra delay of a change to an open command (switching valves: coil and armature)",
+                           ge=0.0, le=0.1)
+    close_delay: float = _p(0.0, "s", "extra delay of a change to a closed (0 V) command", ge=0.0, le=0.1)
+    min_on_time: float = _p(0.0, "s", "an open command held for less than this never reaches the spool "
+                                      "(<= dead_time + open_delay)", ge=0.0, le=0.1)
 
 
 @dataclass(frozen=True)
@@ -121,6 +133,10 @@ class MuscleParams:
     r_s: float = _p(0.0762, "m", "shaft radius", gt=0.0)
     phi_s: float = _p(0.8727, "rad", "muscle inclination at theta = 0", gt=0.0, lt=math.pi / 2)
     theta_max: float = _p(0.2, "rad", "hard stops at theta = +-theta_max (both muscles must still pull)", gt=0.0)
+    torque_arms: str = _p("thesis", "-", "torque arms: thesis (r_s cos(phi_s -+ theta), eq. 3.32) or energy "
+                                         "(-dL_1/dtheta, dL_2/dtheta: the arms that conserve energy)",
+                          choices=("thesis", "energy"))
+    tension_only: bool = _p(True, "-", "a muscle pulls only: its contraction force is clamped at 0 (below P_atm)")
 
 
 @dataclass(frozen=True)
@@ -130,6 +146,9 @@ class BeamParams:
     r_a: float = _p(0.36, "m", "beam length from the mass to the actuator", ge=0.0)
     r_b: float = _p(0.41, "m", "beam length from the actuator to the encoder axis", gt=0.0)
     g: float = _p(9.81, "m/s^2", "gravitational acceleration", ge=0.0)
+    load_mass_basis: str = _p("external", "-", "mass in the cylinder's load F_L: external (m_L, spec) or total "
+                                               "(M_p + m_L, thesis eq. 3.47); the muscles use m_L",
+                              choices=("external", "total"))
 
 
 @dataclass(frozen=True)
@@ -148,6 +167,18 @@ class FrictionParams:
     F_s: float = _p(38.5, "N", "static friction (cylinder 38.5, muscles 10)", gt=0.0)
     F_c: float = _p(32.9, "N", "Coulomb friction (cylinder 32.9, muscles 20)", gt=0.0)
     v_eps: float = _p(1.0e-3, "m/s", "Karnopp zero-velocity band", gt=0.0)
+    stop_release: bool = _p(True, "-", "LuGre: the bristles relax (z = 0) when a hard stop arrests the motion; "
+                                       "false: z stays frozen at the stop")
+
+
+@dataclass(frozen=True)
+class SensorParams:
+    """Latency of the sensors (group ``sensors``), applied by the emulated board."""
+
+    pressure_delay: float = _p(0.0, "s", "the transducers report the pressure of this long ago (interpolated)",
+                               ge=0.0, le=0.1)
+    encoder_delay: float = _p(0.0, "s", "the encoder sees the angle of this long ago (in substeps of the plant)",
+                              ge=0.0, le=0.1)
 
 
 GROUPS: dict[str, type] = {
@@ -157,6 +188,7 @@ GROUPS: dict[str, type] = {
     "muscles": MuscleParams,
     "beam": BeamParams,
     "friction": FrictionParams,
+    "sensors": SensorParams,
 }
 
 #: defaults that differ from the dataclass defaults, by actuator or by valve circuit
@@ -240,7 +272,12 @@ I_V_EPS = 53
 I_INV_1MPCR = 54  # 1/(1 − P_cr)
 I_INV_MASS = 55  # 1/M or 1/I
 I_INV_V_S = 56  # 1/v_s
-N_PARAMS = 57
+# options beyond the thesis's model (docs/plant.md, "Options")
+I_LINE_R = 57  # supply line resistance (Pa s/kg)
+I_ARMS = 58  # muscle torque arms: 0 thesis, 1 energy-consistent
+I_TENSION = 59  # 1: muscle contraction force clamped at >= 0
+I_STOP_RELEASE = 60  # 1: LuGre bristle state set to 0 when a hard stop arrests the motion
+N_PARAMS = 61
 
 __all__ += [name for name in dir() if name.startswith("I_")]
 
@@ -296,6 +333,15 @@ def _build_group(group: str, actuator: str, valves: str, given: Any, prefix: str
             if not isinstance(value, str) or not value.strip():
                 raise ConfigError(f"must be a string, got {_fmt(value)}", path=f"{path}.{key}")
             values[key] = value.strip()
+        elif "choices" in f.metadata:
+            if value not in f.metadata["choices"]:
+                raise ConfigError(f"must be one of {', '.join(f.metadata['choices'])}, got {_fmt(value)}",
+                                  path=f"{path}.{key}")
+            values[key] = value
+        elif isinstance(f.default, bool):
+            if not isinstance(value, bool):
+                raise ConfigError(f"must be true or false, got {_fmt(value)}", path=f"{path}.{key}")
+            values[key] = value
         else:
             values[key] = _check_number(value, f"{path}.{key}", f.metadata, allow_none=f.default is None)
     return cls(**values)
@@ -349,6 +395,7 @@ class PlantParams:
     muscles: MuscleParams
     beam: BeamParams
     friction: FrictionParams
+    sensors: SensorParams = field(default_factory=SensorParams)
     prefix: str = "plant"
     friction_fn: Callable | None = None
     vec: np.ndarray = field(default=None, repr=False)  # type: ignore[assignment]
@@ -380,7 +427,8 @@ class PlantParams:
 
     def groups(self) -> dict[str, Any]:
         """The parameter groups that apply to this actuator, by name."""
-        out = {"gas": self.gas, "valve": self.valve, "beam": self.beam, "friction": self.friction}
+        out = {"gas": self.gas, "valve": self.valve, "beam": self.beam, "friction": self.friction,
+               "sensors": self.sensors}
         out[self.actuator] = self.cylinder if self.actuator == "cylinder" else self.muscles
         return out
 
@@ -430,7 +478,8 @@ def _pack(p: PlantParams) -> np.ndarray:
     k[I_M_P], k[I_A_1], k[I_A_2], k[I_A_R] = c.M_p, c.A_1, c.A_2, c.A_1 - c.A_2
     k[I_V_01], k[I_V_02], k[I_L], k[I_PHI_P] = c.V_01, c.V_02, c.L, c.phi_p
     k[I_R_A], k[I_R_B], k[I_G] = b.r_a, b.r_b, b.g
-    k[I_LOAD_K] = (p.load_mass * b.g * b.r_b / (b.r_a + b.r_b)) if cyl else p.load_mass * b.g * (b.r_a + b.r_b)
+    load = p.load_mass + (c.M_p if cyl and b.load_mass_basis == "total" else 0.0)
+    k[I_LOAD_K] = (load * b.g * b.r_b / (b.r_a + b.r_b)) if cyl else p.load_mass * b.g * (b.r_a + b.r_b)
     k[I_I_0], k[I_L_0], k[I_B], k[I_N_T], k[I_R_S] = m.I_0, m.L_0, m.b, m.n, m.r_s
     k[I_PHI_S], k[I_THETA_MAX] = m.phi_s, m.theta_max
     k[I_FOURPIN2] = 4.0 * math.pi * m.n**2
@@ -440,6 +489,10 @@ def _pack(p: PlantParams) -> np.ndarray:
     k[I_INV_1MPCR] = 1.0 / (1.0 - g.P_cr)
     k[I_INV_MASS] = 1.0 / k[I_MASS]
     k[I_INV_V_S] = 1.0 / f.v_s
+    k[I_LINE_R] = g.line_resistance
+    k[I_ARMS] = 1.0 if m.torque_arms == "energy" else 0.0
+    k[I_TENSION] = 1.0 if m.tension_only else 0.0
+    k[I_STOP_RELEASE] = 1.0 if f.stop_release else 0.0
     # deliberately left writable: numba compiles noticeably slower code for read-only arrays
     return k
 
@@ -463,6 +516,14 @@ def _cross_check(p: PlantParams) -> None:
                         f"b/sqrt(3) < L < b ({m.b / math.sqrt(3):.4g} .. {m.b:.4g} m) where it can pull",
                         path=f"{pre}.muscles.theta_max",
                     )
+    v = p.valve
+    if v.min_on_time > v.dead_time + v.open_delay:
+        raise ConfigError(f"must be <= dead_time + open_delay ({v.dead_time + v.open_delay:g} s): a pulse is only "
+                          f"known to be short before it would reach the spool, got {v.min_on_time!r}",
+                          path=f"{pre}.valve.min_on_time")
+    if p.actuator != "cylinder" and p.beam.load_mass_basis != "external":
+        raise ConfigError("the muscles' load T_L uses the external mass; 'total' is defined for the cylinder only "
+                          "(thesis eq. 3.47)", path=f"{pre}.beam.load_mass_basis")
     f = p.friction
     if f.model == "karnopp" and p.actuator != "cylinder":
         raise ConfigError("the Karnopp model is defined for the cylinder only (spec/plant.md 5)",
@@ -526,6 +587,8 @@ def parameter_table(actuator: str = "cylinder", valves: str = "5/3") -> list[dic
         for f in fields(cls):
             bounds = ", ".join(f"{op} {f.metadata[k]:g}" for k, op in
                                (("gt", ">"), ("ge", ">="), ("lt", "<"), ("le", "<=")) if f.metadata.get(k) is not None)
+            if "choices" in f.metadata:
+                bounds = " | ".join(f.metadata["choices"])
             rows.append({"group": group, "name": f.name, "default": defaults[f.name], "unit": f.metadata["unit"],
                          "doc": f.metadata["doc"], "bounds": bounds})
     return rows

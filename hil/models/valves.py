@@ -19,6 +19,11 @@ turns the shaft positive):
 Every path passes a signed flow (:func:`hil.models.orifice.inflow_from`), so a chamber below
 the exhaust pressure draws air in. ``valve.leak_area`` adds an always-open leak from the supply
 into each chamber and from each chamber to the exhaust (a worn or underlapped spool).
+``gas.line_resistance`` drops the supply the valves see by R·ṁ_s under the flow ṁ_s they draw
+(:func:`circuit_flows`).
+
+Command timing (dead time, opening and closing delays, minimum on-time) acts on the command
+before the spool, in :mod:`hil.models.valve_timing`.
 """
 
 from __future__ import annotations
@@ -31,6 +36,7 @@ from hil.models.params import (
     I_A_LEAK,
     I_CIRCUIT,
     I_K_V,
+    I_LINE_R,
     I_P_ATM,
     I_P_S,
     I_RIPPLE_A,
@@ -41,7 +47,8 @@ from hil.models.params import (
     I_XV_MAX,
 )
 
-__all__ = ["spool_rate", "spool_relax", "spool_step", "spool_limit", "opening", "supply_pressure", "circuit_flows"]
+__all__ = ["spool_rate", "spool_relax", "spool_step", "spool_limit", "opening", "supply_pressure", "circuit_flows",
+           "valve_supply_pressure", "LINE_ITERATIONS"]
 
 
 @njit
@@ -100,45 +107,83 @@ def supply_pressure(t: float, prm) -> float:
 
 
 @njit
+def _flows(xv, p1: float, p2: float, vol1: float, vol2: float, p_s: float, prm, horizon: float):
+    """(ṁ_1, ṁ_2, ṁ_s): net inflows of the chambers and the mass flow drawn from the supply (kg/s)
+    with the valves' supply port at ``p_s`` (see :func:`circuit_flows`)."""
+    p_atm = prm[I_P_ATM]
+    code = int(prm[I_CIRCUIT])
+    s1 = 0.0  # supply -> chamber 1
+    s2 = 0.0  # supply -> chamber 2
+    e1 = 0.0  # exhaust -> chamber 1 (negative: venting)
+    e2 = 0.0
+    if code == 0:  # 5/3
+        a = opening(xv[0], prm)
+        if a >= 0.0:
+            s1 = inflow_from(a, p_s, p1, vol1, prm, horizon)
+            e2 = inflow_from(a, p_atm, p2, vol2, prm, horizon)
+        else:
+            e1 = inflow_from(-a, p_atm, p1, vol1, prm, horizon)
+            s2 = inflow_from(-a, p_s, p2, vol2, prm, horizon)
+    elif code == 1:  # two 3/2
+        a = opening(xv[0], prm)
+        if a >= 0.0:
+            s1 = inflow_from(a, p_s, p1, vol1, prm, horizon)
+        else:
+            e1 = inflow_from(-a, p_atm, p1, vol1, prm, horizon)
+        a = opening(xv[1], prm)
+        if a >= 0.0:
+            s2 = inflow_from(a, p_s, p2, vol2, prm, horizon)
+        else:
+            e2 = inflow_from(-a, p_atm, p2, vol2, prm, horizon)
+    else:  # four 2/2
+        s1 = inflow_from(max(opening(xv[0], prm), 0.0), p_s, p1, vol1, prm, horizon)
+        e1 = inflow_from(max(opening(xv[1], prm), 0.0), p_atm, p1, vol1, prm, horizon)
+        s2 = inflow_from(max(opening(xv[2], prm), 0.0), p_s, p2, vol2, prm, horizon)
+        e2 = inflow_from(max(opening(xv[3], prm), 0.0), p_atm, p2, vol2, prm, horizon)
+    leak = prm[I_A_LEAK]
+    if leak > 0.0:
+        s1 += inflow_from(leak, p_s, p1, vol1, prm, horizon)
+        s2 += inflow_from(leak, p_s, p2, vol2, prm, horizon)
+        e1 += inflow_from(leak, p_atm, p1, vol1, prm, horizon)
+        e2 += inflow_from(leak, p_atm, p2, vol2, prm, horizon)
+    return s1 + e1, s2 + e2, s1 + s2
+
+
+#: fixed-point iterations of the supply line's pressure drop (each contracts the error by
+#: line_resistance·dṁ_s/dP, ≈ 0.1 for a 50 kPa drop at the 5/3 valve's full flow)
+LINE_ITERATIONS = 4
+
+
+@njit
 def circuit_flows(xv, p1: float, p2: float, vol1: float, vol2: float, p_s: float, prm, horizon: float):
     """Net mass flows (ṁ_1, ṁ_2) (kg/s) into chambers 1 and 2.
 
     xv: spool positions (m), one per valve of the circuit (extra entries are ignored)
     p1, p2: chamber pressures (Pa); vol1, vol2: volumes (m³, used only by the ``horizon`` cap)
     p_s: supply pressure now (Pa); horizon: see :func:`hil.models.orifice.inflow_from` (0: exact)
+
+    With ``gas.line_resistance`` R > 0 the valves' supply port is at P_v = p_s − R·ṁ_s, ṁ_s the
+    flow the valves draw at P_v (a quasi-static supply line: no volume of its own), solved by
+    :data:`LINE_ITERATIONS` fixed-point steps from P_v = p_s.
     """
-    p_atm = prm[I_P_ATM]
-    code = int(prm[I_CIRCUIT])
-    m1 = 0.0
-    m2 = 0.0
-    if code == 0:  # 5/3
-        a = opening(xv[0], prm)
-        if a >= 0.0:
-            m1 = inflow_from(a, p_s, p1, vol1, prm, horizon)
-            m2 = inflow_from(a, p_atm, p2, vol2, prm, horizon)
-        else:
-            m1 = inflow_from(-a, p_atm, p1, vol1, prm, horizon)
-            m2 = inflow_from(-a, p_s, p2, vol2, prm, horizon)
-    elif code == 1:  # two 3/2
-        a = opening(xv[0], prm)
-        if a >= 0.0:
-            m1 = inflow_from(a, p_s, p1, vol1, prm, horizon)
-        else:
-            m1 = inflow_from(-a, p_atm, p1, vol1, prm, horizon)
-        a = opening(xv[1], prm)
-        if a >= 0.0:
-            m2 = inflow_from(a, p_s, p2, vol2, prm, horizon)
-        else:
-            m2 = inflow_from(-a, p_atm, p2, vol2, prm, horizon)
-    else:  # four 2/2
-        m1 = inflow_from(max(opening(xv[0], prm), 0.0), p_s, p1, vol1, prm, horizon) + inflow_from(
-            max(opening(xv[1], prm), 0.0), p_atm, p1, vol1, prm, horizon
-        )
-        m2 = inflow_from(max(opening(xv[2], prm), 0.0), p_s, p2, vol2, prm, horizon) + inflow_from(
-            max(opening(xv[3], prm), 0.0), p_atm, p2, vol2, prm, horizon
-        )
-    leak = prm[I_A_LEAK]
-    if leak > 0.0:
-        m1 += inflow_from(leak, p_s, p1, vol1, prm, horizon) + inflow_from(leak, p_atm, p1, vol1, prm, horizon)
-        m2 += inflow_from(leak, p_s, p2, vol2, prm, horizon) + inflow_from(leak, p_atm, p2, vol2, prm, horizon)
+    m1, m2, ms = _flows(xv, p1, p2, vol1, vol2, p_s, prm, horizon)
+    r = prm[I_LINE_R]
+    if r > 0.0 and ms != 0.0:
+        for _ in range(LINE_ITERATIONS):
+            m1, m2, ms = _flows(xv, p1, p2, vol1, vol2, p_s - r * ms, prm, horizon)
     return m1, m2
+
+
+@njit
+def valve_supply_pressure(xv, p1: float, p2: float, vol1: float, vol2: float, p_s: float, prm) -> float:
+    """The pressure at the valves' supply port (Pa): p_s less the supply line's drop (see
+    :func:`circuit_flows`), the same iteration on the exact flows."""
+    r = prm[I_LINE_R]
+    if r == 0.0:
+        return p_s
+    pv = p_s
+    ms = _flows(xv, p1, p2, vol1, vol2, pv, prm, 0.0)[2]
+    for _ in range(LINE_ITERATIONS):
+        pv = p_s - r * ms
+        ms = _flows(xv, p1, p2, vol1, vol2, pv, prm, 0.0)[2]
+    return pv

@@ -66,7 +66,7 @@ def quantise(volts: float, lo: float, hi: float, bits: int) -> float:
 
 def build_plant(rig: Rig) -> Plant:
     """The true plant of a rig file: its actuator, circuit, load and ``plant:`` overrides."""
-    params = plant_params(rig.actuator, rig.valves, rig.load_mass, rig.plant, prefix="plant")
+    params = plant_params(rig.actuator, rig.valves, rig.load_mass, rig.true_plant(), prefix="plant")
     return Plant(params, p0=rig.p0)
 
 

@@ -238,7 +238,7 @@ def _open_loop(args: argparse.Namespace) -> int:
     if args.substep is not None and not (math.isfinite(args.substep) and 0 < args.substep <= 1e-2):
         raise ConfigError(f"must be in (0, 0.01] s, got {args.substep!r}", path="--substep")
     try:
-        params = plant_params(actuator, valves, load_mass, rig.plant if rig else None)
+        params = plant_params(actuator, valves, load_mass, rig.true_plant() if rig else None)
     except ConfigError as exc:
         if rig is None:
             raise

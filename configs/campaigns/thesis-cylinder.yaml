@@ -1,5 +1,5 @@
 # The thesis's cylinder experiments (Tables 6.3, 6.4 and 6.5) on the emulator: every row of the
-# three tables is one condition (two more run the thesis's own gains), repeated with five noise
+# three tables is one condition, each law on its best estimator set (below), repeated with five noise
 # seeds as the thesis repeated each rig test five times. Each condition names the thesis row it
 # reproduces (thesis-values.yaml); the campaign refuses to load if a condition's controller,
 # valves, reference, loads or frequency differ from that row's.
@@ -7,6 +7,12 @@
 # Run it:          hil campaign configs/campaigns/thesis-cylinder.yaml
 # CI-sized:        hil campaign configs/campaigns/thesis-cylinder.yaml --duration 1 --seeds 1
 # Part of it:      hil campaign configs/campaigns/thesis-cylinder.yaml --only 'pid-*' --only 'smc-*'
+#
+# Best estimator set of each law, measured on the emulator (seed 1, 20 s, sine; docs/controllers.md):
+# DAB-SMC and B-SMC the force balance with the 4 Hz motion observer (ESO; B-SMC 3.48 mm against
+# 5.13 mm on the thesis's regressions), SMC the thesis's 20-point regressions (1.31 mm against 2.03 mm
+# with the ESO), PID a 5-point velocity regression (7.2 mm against 20 mm with 20 points). Every law on
+# the thesis's own estimators: thesis-cylinder-thesis-estimators.yaml.
 #
 # Paths are relative to this file. Nominal condition: 5/3-way proportional valve, 9 kg on the
 # rig and in the controller's model, 0.1 Hz sine of 0.1 m or the multiple-step input, 20 s.
@@ -90,24 +96,17 @@ conditions:
     thesis: dabsmc-nofc-multistep
   - name: pid-sine
     base: ../cylinder-pid-sine.yaml
+    set: {estimator.velocity.n: 5}
     thesis: pid-sine
   - name: pid-multistep
     base: ../cylinder-pid-multistep.yaml
+    set: {estimator.velocity.n: 5}
     thesis: pid-multistep
   - name: smc-sine
     base: ../cylinder-smc-sine.yaml
+    set: {controller.options.motion_observer_hz: null, estimator.acceleration.kind: regression}
     thesis: smc-sine
   - name: smc-multistep
     base: ../cylinder-smc-multistep.yaml
+    set: {controller.options.motion_observer_hz: null, estimator.acceleration.kind: regression}
     thesis: smc-multistep
-
-  # ---- the thesis's own gains (Table 6.1) and double-regression acceleration, nominal rows --
-  # The conditions above use the emulator gain set of the *-dabsmc-* configs; these two run the
-  # thesis's set (the *-dabsmc-thesis-* configs) against the same thesis rows, so that the
-  # table shows both (docs/controllers.md says why they differ).
-  - name: dabsmc-thesisgains-sine
-    base: ../cylinder-dabsmc-thesis-sine.yaml
-    thesis: dabsmc-sine
-  - name: dabsmc-thesisgains-multistep
-    base: ../cylinder-dabsmc-thesis-multistep.yaml
-    thesis: dabsmc-multistep

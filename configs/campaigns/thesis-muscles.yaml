@@ -1,5 +1,5 @@
 # The thesis's muscle experiments (Tables 7.2, 7.3 and 7.4) on the emulator: every row of the
-# three tables is one condition (two more run the thesis's own gains), repeated with five noise
+# three tables is one condition, each law on its best estimator set (below), repeated with five noise
 # seeds as the thesis repeated each rig test five times. Each condition names the thesis row it
 # reproduces (thesis-values.yaml); the campaign refuses to load if a condition's controller,
 # valves, reference, loads or frequency differ from that row's. The thesis found no PID gains
@@ -7,6 +7,11 @@
 #
 # Run it:          hil campaign configs/campaigns/thesis-muscles.yaml
 # CI-sized:        hil campaign configs/campaigns/thesis-muscles.yaml --duration 1 --seeds 1
+#
+# Best estimator set of each law, measured on the emulator (seed 1, 20 s, sine; docs/controllers.md):
+# the force balance with the 1 Hz motion observer (ESO) for all three laws (B-SMC 0.48 deg against
+# 0.58 deg on the thesis's regressions, SMC 0.30 deg against 0.88 deg). Every law on the thesis's
+# own estimators: thesis-muscles-thesis-estimators.yaml.
 #
 # Paths are relative to this file. Nominal condition: 5/3-way proportional valve, 2.2 kg on the
 # rig and in the controller's model, 0.1 Hz sine of 0.1 rad or the multiple-step input, 20 s.
@@ -94,14 +99,3 @@ conditions:
   - name: smc-multistep
     base: ../muscles-smc-multistep.yaml
     thesis: smc-multistep
-
-  # ---- the thesis's own gains (Table 7.1) and double-regression acceleration, nominal rows --
-  # The conditions above use the emulator gain set of the *-dabsmc-* configs; these two run the
-  # thesis's set (the *-dabsmc-thesis-* configs) against the same thesis rows, so that the
-  # table shows both (docs/controllers.md says why they differ).
-  - name: dabsmc-thesisgains-sine
-    base: ../muscles-dabsmc-thesis-sine.yaml
-    thesis: dabsmc-sine
-  - name: dabsmc-thesisgains-multistep
-    base: ../muscles-dabsmc-thesis-multistep.yaml
-    thesis: dabsmc-multistep

@@ -13,7 +13,7 @@ from types import ModuleType
 from typing import Sequence
 
 import hil
-from hil.cli import campaign, ctl, export, keys, monitor, plot, report, run, schema, validate
+from hil.cli import calibrate, campaign, ctl, export, keys, monitor, plot, report, run, schema, validate
 from hil.errors import exit_code_of
 from hil.help_text import plain
 
@@ -22,7 +22,7 @@ __all__ = ["COMMANDS", "build_parser", "main"]
 #: command name -> its module
 COMMANDS: dict[str, ModuleType] = {
     "run": run, "validate": validate, "schema": schema, "campaign": campaign, "plot": plot,
-    "report": report, "export": export, "monitor": monitor, "ctl": ctl, "keys": keys,
+    "report": report, "export": export, "monitor": monitor, "ctl": ctl, "keys": keys, "calibrate": calibrate,
 }
 
 

@@ -208,8 +208,17 @@ class Rig(Strict):
     load_mass: float = Field(..., ge=0, le=MAX_LOAD_KG, description="external mass on the beam (kg)")
     p0: float = Field(0.35e6, gt=0, description="initial pressure of both chambers (Pa, absolute)")
     plant: dict[str, Any] = Field(default_factory=dict, description="overrides of hil.models parameters")
+    identified: dict[str, Any] = Field(
+        default_factory=dict, description="parameters identified on this rig (hil calibrate): the emulator's plant "
+        "takes them, under plant:; the controllers' nominal model does not")
     board: Board = Field(default_factory=Board)
     limits: Limits = Field(default_factory=Limits)
+
+    def true_plant(self) -> dict[str, Any]:
+        """The emulated plant's overrides: ``identified`` with ``plant`` merged over it (the
+        controllers' nominal model starts from ``plant`` alone: identification is what the
+        rig is, not what its controllers were designed for)."""
+        return merge_plant(self.identified, self.plant)
 
     def outputs(self, circuit: str | None = None) -> list[AnalogOut]:
         """The analog output channels of the given (default: this rig's) valve circuit."""

@@ -78,7 +78,7 @@ def assemble(cfg: ExperimentConfig, *, base_dir: Path | None = None) -> Parts:
     when they do not exist as given.
     """
     rig = cfg.load_rig(base_dir)
-    truth = plant_params(rig.actuator, rig.valves, rig.load_mass, rig.plant, prefix="rig.plant")
+    truth = plant_params(rig.actuator, rig.valves, rig.load_mass, rig.true_plant(), prefix="rig.plant")
     dt = 1.0 / cfg.loop.rate_hz
     ctx = ControllerContext(dt=dt, actuator=rig.actuator, valves=rig.valves, u_max=rig.limits.command_v,
                             model=nominal_model(cfg, rig), acceleration=cfg.estimator.acceleration.kind)

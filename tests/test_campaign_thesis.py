@@ -77,15 +77,17 @@ def test_row_descriptions():
     assert values.value("muscles", "smc-sine").rmse_maxdev == pytest.approx(math.radians(0.06))
 
 
-@pytest.mark.parametrize("name, actuator", [("thesis-cylinder", "cylinder"), ("thesis-muscles", "muscles")])
+@pytest.mark.parametrize("name, actuator", [("thesis-cylinder", "cylinder"), ("thesis-muscles", "muscles"),
+                                            ("thesis-cylinder-thesis-estimators", "cylinder"),
+                                            ("thesis-muscles-thesis-estimators", "muscles")])
 def test_campaign_claims_every_thesis_row(name, actuator):
-    """One condition per row, named like it; only the thesis-gain conditions claim a row twice."""
+    """One condition per row, named like it, none more."""
     body = yaml.safe_load((CAMPAIGNS / f"{name}.yaml").read_text())
     rows = set(load_thesis_values(VALUES).rows(actuator))
     own = [c for c in body["conditions"] if c["name"] in rows]
     assert sorted(c["thesis"] for c in own) == sorted(rows) and all(c["thesis"] == c["name"] for c in own)
     extra = {c["name"]: c["thesis"] for c in body["conditions"] if c["name"] not in rows}
-    assert extra == {"dabsmc-thesisgains-sine": "dabsmc-sine", "dabsmc-thesisgains-multistep": "dabsmc-multistep"}
+    assert extra == {}
     assert body["seeds"] == 5 and body["endpoint"] == "inproc://"
     for c in body["conditions"]:
         assert Path(c["base"]).name.startswith(f"{actuator}-")
@@ -99,7 +101,24 @@ def test_conditions_with_an_existing_base_agree_with_their_rows():
     assert "pid-sine" in present
     camp = load_campaign(CAMPAIGNS / "thesis-cylinder.yaml", only=present)
     for cond in camp.conditions:
-        assert cond.thesis is not None and cond.thesis.row == cond.name.replace("thesisgains-", "")
+        assert cond.thesis is not None and cond.thesis.row == cond.name
+
+
+@pytest.mark.parametrize("actuator", ["cylinder", "muscles"])
+def test_laws_compared_on_equal_terms(actuator):
+    """One campaign runs every law on the thesis's estimators, the other every law on its best set;
+    the labels say which (hil.results.labels)."""
+    thesis = load_campaign(CAMPAIGNS / f"thesis-{actuator}-thesis-estimators.yaml")
+    assert {c.label.split(" (")[0] for c in thesis.conditions} == (
+        {"DAB-SMC", "B-SMC", "SMC", "PID"} if actuator == "cylinder" else {"DAB-SMC", "B-SMC", "SMC"})
+    assert all(c.label.endswith("(thesis estimators)") for c in thesis.conditions)
+    best = {c.name: c.label for c in load_campaign(CAMPAIGNS / f"thesis-{actuator}.yaml").conditions}
+    assert all(best[n] == "DAB-SMC + ESO" for n in best if n.startswith("dabsmc-") and "no" not in n.split("-")[1])
+    assert best[f"dabsmc-{'nofc' if actuator == 'cylinder' else 'nohc'}-sine"] == "B-SMC + ESO"
+    if actuator == "cylinder":
+        assert best["smc-sine"] == "SMC (thesis estimators)" and best["pid-sine"] == "PID (5-point velocity)"
+    else:
+        assert best["smc-sine"] == "SMC + ESO"
 
 
 needs_controllers = pytest.mark.skipif(importlib.util.find_spec("hil.controllers.dabsmc") is None,
@@ -119,5 +138,5 @@ def test_thesis_campaign_runs_ci_sized(name, tmp_path):
     for c in results["conditions"]:
         assert c["n_ok"] == 1 and c["rmse_mean"] is not None and math.isfinite(c["rmse_mean"])
         assert c["thesis_rmse"] == pytest.approx(c["thesis"]["rmse"])
-        assert c["thesis_row"] == c["condition"].replace("thesisgains-", "")
+        assert c["thesis_row"] == c["condition"]
         assert c["duration_s"] == 1.0

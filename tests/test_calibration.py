@@ -135,3 +135,27 @@ def test_cli_refuses_a_bad_file_with_exit_2(tmp_path):
                         str(tmp_path / "o")], capture_output=True, text=True, timeout=120)
     assert p.returncode == 2
     assert "logs.0" in p.stderr and "is not a run directory" in p.stderr
+
+
+@pytest.mark.parametrize("actuator", ["cylinder", "muscles"])
+def test_shipped_calibrated_rigs(actuator):
+    """configs/rigs/<actuator>-calibrated.yaml: the nominal rig with identified values, each inside
+    the range its calibration file declares, and runnable."""
+    rig = load_rig(ROOT / "configs" / "rigs" / f"{actuator}-calibrated.yaml")
+    nominal = load_rig(ROOT / "configs" / "rigs" / f"{actuator}.yaml")
+    assert rig.plant == nominal.plant and rig.board == nominal.board and rig.identified
+    spec = yaml.safe_load((ROOT / "configs" / "calibration" / f"{actuator}-thesis.yaml").read_text())
+    fitted = {f"{g}.{k}": v for g, values in rig.identified.items() for k, v in values.items()}
+    assert set(fitted) == set(spec["parameters"])
+    for key, value in fitted.items():
+        rng = spec["parameters"][key]
+        if "choices" in rng:
+            assert value in rng["choices"], key
+        else:
+            assert rng["low"] <= value <= rng["high"], key
+    cfg = hil.load_config(ROOT / "configs" / f"{actuator}-dabsmc-sine.yaml",
+                          set={"rig.file": str(ROOT / "configs" / "rigs" / f"{actuator}-calibrated.yaml"),
+                               "driver.endpoint": "inproc://"})
+    parts = assemble(cfg)
+    group, _, name = next(iter(fitted)).partition(".")
+    assert getattr(parts.truth.groups()[group], name) == fitted[f"{group}.{name}"]

@@ -270,7 +270,10 @@ def _run_rows(cal: Calibration, values: dict[str, Any], conditions: Sequence[str
     rig_file = out / "rig.yaml"
     rig_file.write_text(calibrated_rig_text(cal, values))
     camp = load_campaign(_campaign_file(cal, conditions, rig_file, out / "campaign.yaml"))
-    return run_campaign(camp, out / "campaign", jobs=jobs).results
+    done = run_campaign(camp, out / "campaign", jobs=jobs)
+    if done.interrupted:  # Ctrl-C reached the campaign's runs: the calibration stops too
+        raise KeyboardInterrupt
+    return done.results
 
 
 def _loss(rows: list[dict[str, Any]]) -> float | None:

@@ -35,7 +35,10 @@ def fig(tmp_path_factory):
 
 def test_rmse_bars_per_condition(fig):
     ax = panel(fig, "rmse")
-    assert [t.get_text() for t in ax.get_yticklabels()] == [r["condition"] for r in ROWS]
+    # each group names its condition and what runs in it
+    ticks = [t.get_text() for t in ax.get_yticklabels()]
+    assert [t.split(" · ")[0] for t in ticks] == [r["condition"] for r in ROWS]
+    assert all(" · " in t for t in ticks)
     # the made-up emulator means and the thesis's Table 6.5 values, in mm; no run -> no bar
     assert widths(bars(ax, "emulator")) == pytest.approx([2.50, 1.30, 20.0, 0.0])
     assert widths(bars(ax, "thesis (rig)")) == pytest.approx([1.94, 1.11, 10.2, 4.31])
@@ -57,7 +60,7 @@ def test_error_bars_are_the_largest_deviations(fig):
 
 def test_sse_panel_only_has_the_multistep_conditions(fig):
     ax = panel(fig, "sse")
-    assert [t.get_text() for t in ax.get_yticklabels()] == ["dabsmc-multistep", "pid-multistep"]
+    assert [t.get_text().split(" · ")[0] for t in ax.get_yticklabels()] == ["dabsmc-multistep", "pid-multistep"]
     assert widths(bars(ax, "emulator")) == pytest.approx([0.60, 0.0])
     assert widths(bars(ax, "thesis (rig)")) == pytest.approx([0.53, 2.29])
     assert ax.get_xlabel() == "SSE (mm, log scale)"

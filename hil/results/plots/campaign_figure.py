@@ -84,6 +84,11 @@ def _bars(ax, names, emu, emu_dev, thesis, thesis_dev, unit: str, what: str) -> 
     legend(ax)
 
 
+def _name(row) -> str:
+    """A bar group's label: the condition and what runs in it (the law and its estimators)."""
+    return f"{row['condition']} · {row['controller']}" if row.get("controller") else row["condition"]
+
+
 def campaign_figure(campaign: CampaignResults, *, width_in: float = 9.0) -> Figure:
     """Grouped bars of the campaign's conditions, emulator vs thesis (display units)."""
     table = campaign_table(campaign)
@@ -98,11 +103,11 @@ def campaign_figure(campaign: CampaignResults, *, width_in: float = 9.0) -> Figu
         fig = figure(width_in, height)
         gs = fig.add_gridspec(len(counts), 1, height_ratios=[c + 2.0 for c in counts])
         ax = panel(fig.add_subplot(gs[0, 0]), "rmse", "RMSE per condition")
-        _bars(ax, [r["condition"] for r in rows], [r["rmse"] for r in rows], [r["rmse_maxdev"] for r in rows],
+        _bars(ax, [_name(r) for r in rows], [r["rmse"] for r in rows], [r["rmse_maxdev"] for r in rows],
               [r["thesis_rmse"] for r in rows], [r["thesis_rmse_maxdev"] for r in rows], campaign.unit, "RMSE")
         if sse_rows:
             ax2 = panel(fig.add_subplot(gs[1, 0]), "sse", "SSE per condition (multistep input)")
-            _bars(ax2, [r["condition"] for r in sse_rows], [r["sse"] for r in sse_rows],
+            _bars(ax2, [_name(r) for r in sse_rows], [r["sse"] for r in sse_rows],
                   [r["sse_maxdev"] for r in sse_rows], [r["thesis_sse"] for r in sse_rows],
                   [None] * len(sse_rows), campaign.unit, "SSE")
         d = campaign.data

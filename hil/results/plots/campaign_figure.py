@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 from matplotlib.figure import Figure
+from matplotlib.ticker import NullFormatter
 
 from hil.results.plots.panels import legend, panel, set_title
 from hil.results.plots.style import COLORS, figure, style
@@ -78,6 +79,7 @@ def _bars(ax, names, emu, emu_dev, thesis, thesis_dev, unit: str, what: str) -> 
     ax.set_yticks(y, names)
     ax.invert_yaxis()
     ax.set_xscale("log")
+    ax.xaxis.set_minor_formatter(NullFormatter())  # decade labels only (a short axis labels its minors)
     ax.set_xlim(lo, span * 3.0)  # room for the value labels
     ax.set_xlabel(f"{what} ({unit}, log scale)")
     ax.grid(axis="y", visible=False)

@@ -19,7 +19,7 @@ parameters:
   friction.F_s: {low: 20.0, high: 100.0}         # N, nominal 38.5
   friction.sigma_2: {low: 10.0, high: 400.0, log: true}   # N s/m, nominal 40
   valve.dead_time: {low: 0.0, high: 0.008}       # s, nominal 0 (not published for the MPYE)
-  gas.line_resistance: {low: 0.0, high: 2.0e7}   # Pa s/kg, nominal 0 (the thesis gives no line data)
+  gas.line_resistance: {low: 0.0, high: 2.0e+7}   # Pa s/kg, nominal 0 (the thesis gives no line data)
   sensors.pressure_delay: {low: 0.0, high: 0.005}   # s, nominal 0
   beam.load_mass_basis: {choices: [external, total]}
 sampler: {seed: 1, startup_trials: 12}

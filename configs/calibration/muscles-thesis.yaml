@@ -19,7 +19,7 @@ parameters:
   friction.F_s: {low: 5.0, high: 80.0}           # N, nominal 10
   friction.sigma_2: {low: 3.0, high: 200.0, log: true}    # N s/m, nominal 15
   valve.dead_time: {low: 0.0, high: 0.008}       # s, nominal 0
-  gas.line_resistance: {low: 0.0, high: 2.0e7}   # Pa s/kg, nominal 0
+  gas.line_resistance: {low: 0.0, high: 2.0e+7}   # Pa s/kg, nominal 0
   sensors.pressure_delay: {low: 0.0, high: 0.005}   # s, nominal 0
   muscles.torque_arms: {choices: [thesis, energy]}
 sampler: {seed: 1, startup_trials: 12}

@@ -427,7 +427,7 @@ def _merged_identified(rig: Rig, values: dict[str, Any]) -> dict[str, Any]:
 
 def _range_text(p: ParameterRange) -> str:
     if p.choices is not None:
-        return " | ".join(map(str, p.choices))
+        return ", ".join(map(str, p.choices))
     return f"{p.low:g} .. {p.high:g}" + (" (log)" if p.log else "")
 
 

@@ -192,7 +192,7 @@ def print_closed_loop(res: dict) -> None:
         res["ratio"]["late"] = (t["overruns"] / ticks) / (late / ct["samples"]) if late else math.nan
         print(f"   {'ratio run/cyclictest':<28}" + "".join(f"{res['ratio'][k]:10.3g}" for k in keys)
               + f"{res['ratio']['late']:10.3g}")
-    print(f"   tick budget (µs)        " + "".join(f"{k:>10}" for k in keys))
+    print("   tick budget (µs)        " + "".join(f"{k:>10}" for k in keys))
     for stage, q in t["stages_us"].items():
         if isinstance(q, dict):
             print(f"     {stage:<22}" + "".join(f"{fmt(q[k]):>10}" for k in keys))

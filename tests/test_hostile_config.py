@@ -13,7 +13,6 @@ import json
 import math
 import re
 import time
-from pathlib import Path
 
 import pytest
 import yaml

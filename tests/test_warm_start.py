@@ -13,8 +13,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def python(code: str, *, path: list[Path], cwd: Path, timeout: float = 300) -> subprocess.CompletedProcess:
-    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+def python(code: str, *, path: list[Path], cwd: Path, timeout: float = 300,
+           env: dict[str, str] | None = None) -> subprocess.CompletedProcess:
+    env = {**{k: v for k, v in os.environ.items() if k != "PYTHONPATH"}, **(env or {})}
     env["PYTHONPATH"] = os.pathsep.join(str(p) for p in path)
     return subprocess.run([sys.executable, "-c", textwrap.dedent(code)], cwd=cwd, env=env, capture_output=True,
                           text=True, timeout=timeout)
@@ -53,6 +54,33 @@ def test_a_user_friction_model_leaves_the_kernel_cache_loadable_without_its_modu
     plain = python(build.replace("OVERRIDES", "None"), path=[ROOT], cwd=elsewhere)
     assert plain.returncode == 0, plain.stderr
     assert float(plain.stdout) != float(user.stdout)  # another friction model, another motion
+
+
+def test_a_kernel_cached_on_disk_follows_a_change_in_the_kernel_it_calls(tmp_path):
+    """numba stamps a cached kernel with its own file only; a kernel compiled with one from
+    another file would keep running the old callee after that file changed (an upgrade of the
+    package). Every kernel file shares one stamp, so a change to either recompiles both."""
+    pkg = tmp_path / "kern"
+    pkg.mkdir()
+    (pkg / "callee.py").write_text("from hil.models._jit import njit\n\n@njit\ndef f(x):\n    return x + 1.0\n")
+    (pkg / "caller.py").write_text("from hil.models._jit import njit\nfrom callee import f\n\n"
+                                   "@njit\ndef g(x):\n    return 2.0 * f(x)\n")
+    code = """
+        from pathlib import Path
+        from hil.models import _jit
+        _jit.KERNEL_SOURCES += [Path("callee.py").resolve(), Path("caller.py").resolve()]
+        from caller import g
+        print(g(1.0))
+    """
+    env = {"NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+    first = python(code, path=[pkg, ROOT], cwd=pkg, env=env)
+    assert first.returncode == 0, first.stderr
+    assert float(first.stdout) == 4.0
+    assert list((tmp_path / "cache").rglob("caller.g*.nbi")), "the caller is cached on disk"
+    (pkg / "callee.py").write_text("from hil.models._jit import njit\n\n@njit\ndef f(x):\n    return x + 5.0\n")
+    second = python(code, path=[pkg, ROOT], cwd=pkg, env=env)
+    assert second.returncode == 0, second.stderr
+    assert float(second.stdout) == 12.0  # not 4.0 from the stale cache
 
 
 def test_tick_zero_compiles_nothing():

@@ -86,6 +86,6 @@ def test_a_real_emulator_run(tmp_path):
     assert "emulator truth" in labels["velocity"] and "$F_L$, emulator truth" in labels["load"]
     assert "emulator truth" in labels["friction"]
     texts = [t.get_text() for t in fig.texts]
-    assert texts[0] == "cylinder-pid-sine" and texts[1].startswith("PID · 5/3-way proportional valve · 9 kg")
+    assert texts[0] == "cylinder-pid-sine" and texts[1].startswith("PID (thesis estimators) · 5/3-way proportional valve · 9 kg")
     # the run's own RMSE, as the summary has it, in mm
     assert f"RMSE {1e3 * result.summary['metrics']['rmse']:#.3g} mm" in texts[2]

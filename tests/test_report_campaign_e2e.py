@@ -60,7 +60,7 @@ def test_report_has_the_runs_means_and_the_thesis_value(campaign_dir):
     assert rows["pid-sine"]["thesis_rmse_maxdev"] == pytest.approx(0.19)
     assert rows["pid-sine"]["rmse_ratio"] == pytest.approx(rows["pid-sine"]["rmse"] / 10.2)
     assert rows["pid-soft"]["thesis_rmse"] is None and rows["pid-soft"]["runs_ok"] == "2/2"
-    assert rows["pid-sine"]["controller"] == "PID"
+    assert rows["pid-sine"]["controller"] == "PID (thesis estimators)"  # names its estimators
 
 
 def test_figure_bars_are_the_report_numbers(campaign_dir):
@@ -69,5 +69,5 @@ def test_figure_bars_are_the_report_numbers(campaign_dir):
     (ax,) = [a for a in fig.axes if a.get_label() == "rmse"]
     emu = [c for c in ax.containers if isinstance(c, BarContainer) and c.get_label() == "emulator"][0]
     means = [statistics.fmean(rmse_mm(camp.run_dirs(c))) for c in ("pid-sine", "pid-soft")]
-    assert [p.get_width() for p in emu.patches] == pytest.approx(means)
+    assert [p.get_x() + p.get_width() for p in emu.patches] == pytest.approx(means)  # log axis: bars end at the value
     assert [a.get_label() for a in fig.axes] == ["rmse"]  # sine only: no SSE panel

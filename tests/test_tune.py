@@ -165,16 +165,17 @@ def test_space_errors_name_the_key_path(tmp_path, capsys):
 
 @pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="signals a process group")
 def test_ctrl_c_fails_the_trials_in_flight_and_resume_continues_the_study(tmp_path):
-    """Two trials of 30 s runs on two workers, Ctrl-C while they run: exit 130, both recorded as
-    interrupted in the study, no validation; --resume then adds the third trial and validates."""
-    body = {**SPACE, "duration_s": 30.0, "parameters": {"controller.gains.G": {"low": 50.0, "high": 150.0}},
+    """Two trials of 90 s runs on two workers, Ctrl-C while they run: exit 130, both recorded as
+    interrupted in the study, no validation; --resume then adds the third trial and validates.
+    (90 s: an idle machine runs 30 s of lockstep in under the 4 s the test waits.)"""
+    body = {**SPACE, "duration_s": 90.0, "parameters": {"controller.gains.G": {"low": 50.0, "high": 150.0}},
             "validation": {"seeds": [7], "conditions": [{"name": "fast", "set": {"reference.frequency_hz": 0.2}}]},
             "conditions": [{"name": "sine"}]}
     space = write_space(tmp_path, body)
     out = tmp_path / "out"
     proc = start_hil("tune", str(START), "--space", str(space), "--trials", "2", "--jobs", "2", "--out", str(out))
     read_until(proc, "runs on a local Dask cluster")
-    err = interrupt(proc, after_s=4.0)                      # the trials' runs are under way (30 s each)
+    err = interrupt(proc, after_s=4.0)                      # the trials' runs are under way (90 s each)
     assert proc.returncode == 130, err
     assert "--resume" in err
     rows = trials_csv(out)

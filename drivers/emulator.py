@@ -19,6 +19,7 @@ import collections
 import os
 import re
 import select
+import socket
 import signal
 import subprocess
 import sys
@@ -216,8 +217,37 @@ class _StreamTransport:
         self.poller.register(self.sock, zmq.POLLIN)
         self.queued: collections.deque[tuple[bytes, int]] = collections.deque()  # (message, arrival ns)
         self._pack = packer().pack  # the loop thread's per-tick writes
+        self.dgram: socket.socket | None = None  # the server's datagram stream, once attached
+        self.dgram_token: str | None = None
+        self.dgram_note: str | None = None  # why the stream stays on ZeroMQ, when it was offered
+
+    def attach_datagram(self, offer: Any, timeout_s: float = 0.5) -> bool:
+        """Take the samples and send the writes over the server's Unix datagram socket (``offer``:
+        the hello reply's ``datagram`` map). False, with ``dgram_note`` saying why, when it cannot
+        be reached (a server on another host offers an address that does not exist here)."""
+        if not (isinstance(offer, Mapping) and isinstance(offer.get("address"), str)
+                and offer["address"].startswith("@") and isinstance(offer.get("token"), str)):
+            self.dgram_note = f"malformed datagram offer {offer!r}"
+            return False
+        sock = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)
+        try:
+            sock.bind(b"")  # an abstract address of the kernel's choosing: the server answers to it
+            sock.connect(b"\0" + offer["address"][1:].encode())
+            sock.settimeout(timeout_s)
+            sock.send(pack({"v": PROTOCOL_VERSION, "op": "attach", "token": offer["token"]}))
+            reply = unpack(sock.recv(65536))
+            if not (isinstance(reply, dict) and reply.get("op") == "attached" and reply.get("ok")):
+                raise OSError(f"unexpected answer {describe(reply)}")
+        except (OSError, ValueError) as exc:
+            sock.close()
+            self.dgram_note = f"datagram socket {offer['address']} not reachable ({exc})"
+            return False
+        sock.setblocking(False)
+        self.dgram, self.dgram_token = sock, offer["token"]
+        return True
 
     def _recv(self, timeout_s: float) -> tuple[bytes, int] | None:
+        """The next message on the ZeroMQ socket (replies; the samples too, unless they come by datagram)."""
         if not self.poller.poll(max(0, int(timeout_s * 1000))):
             return None
         frames = self.sock.recv_multipart()
@@ -244,16 +274,41 @@ class _StreamTransport:
     def send(self, msg: Mapping, stats) -> None:
         data = self._pack(msg)
         try:
-            self.sock.send_multipart([b"", data], zmq.NOBLOCK)
-        except zmq.Again:  # the server is not reading: its watchdog will take the outputs safe
+            if self.dgram is not None:
+                self.dgram.send(data)
+            else:
+                self.sock.send_multipart([b"", data], zmq.NOBLOCK)
+        except (zmq.Again, BlockingIOError):  # the server is not reading: its watchdog will take the outputs safe
+            stats.errors += 1
+            return
+        except OSError:  # the server's datagram socket is gone: the next sample wait says so
             stats.errors += 1
             return
         stats.bytes_out += len(data)
 
+    def _recv_datagram(self, timeout_s: float) -> tuple[bytes, int] | None:
+        try:
+            return self.dgram.recv(65536), time.monotonic_ns()
+        except BlockingIOError:
+            pass
+        if timeout_s <= 0 or not select.select([self.dgram], [], [], timeout_s)[0]:
+            return None
+        try:
+            return self.dgram.recv(65536), time.monotonic_ns()
+        except (BlockingIOError, InterruptedError):
+            return None
+        except OSError:  # the server's socket is gone: no more samples, as on a silent link
+            return None
+
     def receive_sample(self, timeout_s: float, stats) -> tuple[dict, int] | None:
         """The next pushed sample message (decoded map) and its arrival, or None on timeout."""
         while True:
-            got = self.queued.popleft() if self.queued else self._recv(timeout_s)
+            if self.queued:
+                got = self.queued.popleft()
+            elif self.dgram is not None:
+                got = self._recv_datagram(timeout_s)
+            else:
+                got = self._recv(timeout_s)
             if got is None:
                 return None
             stats.bytes_in += len(got[0])
@@ -263,9 +318,15 @@ class _StreamTransport:
             # a reply nobody waits for (a request that timed out earlier): drop it
 
     def pending(self) -> bool:
-        return bool(self.queued) or bool(self.poller.poll(0))
+        if self.queued:
+            return True
+        if self.dgram is not None:
+            return bool(select.select([self.dgram], [], [], 0)[0])
+        return bool(self.poller.poll(0))
 
     def close(self) -> None:
+        if self.dgram is not None:
+            self.dgram.close()
         self.sock.close(0)
         self.ctx.term()
 
@@ -410,6 +471,8 @@ class EmulatorDriver(Driver):
                                     endpoint=self.endpoint)
             theirs = hello.get("boot_id") or ""
             self._clock = BoardClock(same_clock=bool(theirs) and theirs == boot_id())
+            if self.mode == "realtime" and "datagram" in hello and self._clock.same_clock:
+                self._t.attach_datagram(hello["datagram"])  # same host: the samples skip ZeroMQ's I/O threads
             reply = self._call("configure", seed=self.seed, rig=self.overrides)
             self._inventory = Inventory.from_dict(reply["inventory"])
             self._sample = sample_from_wire(reply["sample"])
@@ -421,7 +484,8 @@ class EmulatorDriver(Driver):
 
     def start(self) -> None:
         if self.mode == "realtime":
-            self._call("start", stream=True)
+            token = getattr(self._t, "dgram_token", None)
+            self._call("start", stream=True, **({"datagram": token} if token else {}))
 
     def next_sample(self, timeout_s: float, *, newest: bool = False) -> InputSample:
         got = self._t.receive_sample(timeout_s, self.link)
@@ -491,6 +555,10 @@ class EmulatorDriver(Driver):
         d = super().stats()
         if self.mode == "realtime":
             d["stale"] = self.stale
+            d["stream"] = "datagram" if getattr(self._t, "dgram", None) is not None else "zeromq"
+            note = getattr(self._t, "dgram_note", None)
+            if note:
+                d["stream_note"] = note
             d["board_late_samples"], d["board_late_writes"] = self._board_late
         return d
 

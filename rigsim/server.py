@@ -13,6 +13,10 @@ Two modes:
 
 The socket is a ROUTER: REQ clients get one reply per request as from a REP socket, and a
 DEALER client (the emulator driver) can also receive the pushed samples on the same socket.
+In real time a client on the same host may take the samples and send its writes over a Unix
+datagram socket instead (offered in the ``hello`` reply, attached with the token given there):
+the same messages, without ZeroMQ's two I/O-thread hops, which cost a sample 0.1-0.5 ms on the
+way (docs/rigsim-protocol.md, "Datagram stream").
 
 The protocol is specified in docs/rigsim-protocol.md. Malformed or out-of-order requests get an
 error reply and never stop the server; SIGTERM or SIGINT stop it cleanly (outputs safe, exit 0).
@@ -32,6 +36,9 @@ examples:
 from __future__ import annotations
 
 import gc
+import os
+import socket
+import sys
 import signal
 import time
 from pathlib import Path
@@ -138,12 +145,19 @@ class BoardService:
         self.streaming = False  # real time: samples are pushed to the client that sent `start`
         self.ahead: bytes | None = None  # streaming: the next sample, integrated early, until its instant
         self._shown = None  # while a sample is ahead: the latest one whose instant has passed
+        # real time, same host: the Unix datagram socket the router offers ("@name"), the token the
+        # latest hello handed out, the address that attached with it, and the one streamed to
+        self.datagram_address: str | None = None
+        self.datagram_token: str | None = None
+        self.datagram_peer = None
+        self.stream_datagram = None
 
     def hold_clock(self) -> None:
         """Real time: stop the sample clock (after a reset or configure: the plant waits for `start`)."""
         if self.mode == "realtime":
             self.running = False
             self.streaming = False
+            self.stream_datagram = None
             self.ahead = self._shown = None
 
     @property
@@ -243,7 +257,7 @@ class BoardService:
         self.truth = truth
         self.session += 1
         self.session_open = True
-        return {
+        reply = {
             "inventory": self.board.inventory().to_dict(),
             "tick": self.board.tick,
             "session": self.session,
@@ -251,6 +265,11 @@ class BoardService:
             # whoever shares this boot shares this monotonic clock: sample stamps are comparable
             "boot_id": boot_id(),
         }
+        if self.datagram_address is not None:  # one client at a time: the latest hello's token
+            self.datagram_token = os.urandom(16).hex()
+            self.datagram_peer = None
+            reply["datagram"] = {"address": self.datagram_address, "token": self.datagram_token}
+        return reply
 
     def _op_configure(self, msg: Mapping) -> dict:
         overrides = msg.get("rig", {})
@@ -297,10 +316,17 @@ class BoardService:
         stream = msg.get("stream", False)
         if not isinstance(stream, bool):
             raise _BadArgs(f"'stream' must be true or false, got {stream!r}")
+        datagram = msg.get("datagram")
+        if datagram is not None:
+            if not (stream and isinstance(datagram, str) and datagram == self.datagram_token
+                    and self.datagram_peer is not None):
+                raise _BadArgs("'datagram' must be the token of the latest hello, attached on the datagram "
+                               "socket, with stream: true")
         self.epoch_ns = time.monotonic_ns() - self.board.tick * self.period_ns
         self.board.last_write_tick = self.board.tick  # the watchdog counts from the start
         self.running = True
         self.streaming = stream
+        self.stream_datagram = self.datagram_peer if datagram is not None else None
         return {"tick": self.board.tick, "t0_ns": self.epoch_ns, "period_ns": self.period_ns}
 
     def _op_read(self, msg: Mapping) -> dict:
@@ -410,6 +436,7 @@ def serve(service: BoardService, endpoint: str, *, announce=print, poll_ms: int 
         curve.curve_server(sock, server_keys)
     stop = _StopFlag()
     old = {s: signal.signal(s, stop) for s in (signal.SIGTERM, signal.SIGINT)}
+    server = None
     try:
         bound = _bind(sock, endpoint)
         service.board.warm_up()
@@ -429,10 +456,21 @@ def serve(service: BoardService, endpoint: str, *, announce=print, poll_ms: int 
         service.board.safe()
         for s, h in old.items():
             signal.signal(s, h)
+        if server is not None:
+            server.close()
         sock.close(0)
         if auth is not None:
             auth.stop()
     return stop.reason or "stopped"
+
+
+def _datagram_socket() -> socket.socket:
+    """A non-blocking Unix datagram socket on a fresh abstract address (Linux: no file, gone with
+    the process, reachable only from this host)."""
+    sock = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)
+    sock.bind(f"\0rigsim-{os.getpid()}-{os.urandom(6).hex()}".encode())
+    sock.setblocking(False)
+    return sock
 
 
 #: samples queued for a real-time client before the socket drops the newest (the client counts
@@ -455,6 +493,16 @@ class _Router:
         self.stream_peer: bytes | None = None
         self.samples_sent = 0
         self.samples_dropped = 0
+        self.datagrams_refused = 0  # datagrams from an address that has not attached, or not decodable
+        self.dgram: socket.socket | None = None
+        if service.mode == "realtime" and hasattr(socket, "AF_UNIX") and sys.platform.startswith("linux"):
+            self.dgram = _datagram_socket()
+            service.datagram_address = "@" + self.dgram.getsockname()[1:].decode()
+            self.poller.register(self.dgram.fileno(), zmq.POLLIN)
+
+    def close(self) -> None:
+        if self.dgram is not None:
+            self.dgram.close()
 
     def serve_pending(self, timeout_ms: int) -> None:
         """Answer the requests that arrive within ``timeout_ms``."""
@@ -471,6 +519,8 @@ class _Router:
         """
         running = self.service.running
         while True:
+            if self.dgram is not None:
+                self._serve_datagrams()
             while True:
                 try:
                     frames = self.sock.recv_multipart(zmq.NOBLOCK)
@@ -511,11 +561,54 @@ class _Router:
         """Push ``message`` (default: the latest sample's) to the client that started the stream."""
         if self.stream_peer is None:
             return
+        peer = self.service.stream_datagram
         try:
-            self.sock.send_multipart([self.stream_peer, b"", message or self.service.sample_message()], zmq.NOBLOCK)
+            if peer is not None:
+                self.dgram.sendto(message or self.service.sample_message(), peer)
+            else:
+                self.sock.send_multipart([self.stream_peer, b"", message or self.service.sample_message()],
+                                         zmq.NOBLOCK)
             self.samples_sent += 1
-        except zmq.Again:
+        except (zmq.Again, BlockingIOError):  # the client is not reading: it sees the gap in the numbers
             self.samples_dropped += 1
+        except OSError:  # the client's datagram socket is gone (it died): the watchdog acts
+            self.samples_dropped += 1
+
+    def _serve_datagrams(self) -> None:
+        """Datagrams that arrived: an ``attach`` with the latest hello's token registers its
+        sender; from that sender, requests as on the ROUTER (the writes of a streaming client).
+        Anything else is counted and dropped, unanswered."""
+        service = self.service
+        while True:
+            try:
+                data, addr = self.dgram.recvfrom(MAX_MESSAGE_BYTES)
+            except (BlockingIOError, InterruptedError):
+                return
+            except OSError:
+                self.datagrams_refused += 1
+                return
+            if addr and addr == service.datagram_peer:
+                reply = service.handle_bytes([data])
+                if reply is not None:
+                    self._send_datagram(reply, addr)
+                continue
+            try:
+                msg = unpack(data)
+            except ValueError:
+                msg = None
+            token = service.datagram_token
+            if (isinstance(msg, dict) and msg.get("op") == "attach" and token is not None and addr
+                    and msg.get("token") == token):
+                service.datagram_peer = addr
+                self._send_datagram(pack({"v": PROTOCOL_VERSION, "op": "attached", "ok": True}), addr)
+            else:
+                self.datagrams_refused += 1
+
+    def _send_datagram(self, data: bytes, addr) -> None:
+        try:
+            self.dgram.sendto(data, addr)
+        except OSError:
+            pass  # the client is not reading, or gone: its loss
 
 
 def _serve_realtime(server: _Router, stop: _StopFlag, poll_ms: int) -> None:

@@ -397,10 +397,18 @@ def anchor_paths(data: Mapping[str, Any], base_dir: str | Path | None) -> dict[s
         if path.is_absolute():
             continue
         here = Path(base_dir) / path if base_dir is not None else path
-        if base_dir is not None and not here.exists() and path.exists():
+        if base_dir is not None and not _exists(here) and _exists(path):
             here = path
         sect[key] = str(here.absolute())
     return out
+
+
+def _exists(path: Path) -> bool:
+    """``path.exists()``, False for a name the OS cannot even look up (too long: ENAMETOOLONG)."""
+    try:
+        return path.exists()
+    except OSError:
+        return False
 
 
 #: the command line's (and the Python API's) shortcuts for the keys a run is most often started with

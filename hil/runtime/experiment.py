@@ -174,6 +174,11 @@ def run_experiment(cfg: ExperimentConfig, run_dir: str | Path, *, parts: Parts |
                               f"{clock.kind} clock)")
         try:
             driver.start()  # real time: the board's sample clock and tick 0 begin together
+            if realtime:
+                # once more, now: the start exchange ran other code since the warm-up, and a
+                # first tick that finds the stages' code and data cold costs 2-3x a tick
+                # (bench/bench_timing.py); ~0.1 ms of tick 0's period error buys it back
+                loop.warm_up(first, rounds=1)
             summary["startup_s"] = os_realtime.process_age_s()  # from the command to tick 0
             outcome = _run_with_signals(loop)
         finally:

@@ -1,0 +1,144 @@
+"""The real-time emulator's datagram stream, on a real ``rigsim serve`` process: a client on the
+same host takes the samples and sends its writes over a Unix datagram socket (the hello reply
+offers it, an attach with the hello's token opens it); anything else on that socket is dropped
+without an answer and the ZeroMQ side keeps serving."""
+
+from __future__ import annotations
+
+import math
+import socket
+
+import pytest
+import zmq
+
+from drivers.emulator import EmulatorDriver, spawn_rigsim
+from hil.wire.rigsim_protocol import PROTOCOL_VERSION, pack, request, unpack
+from tests.conftest import RIGS
+
+CYL = RIGS / "cylinder.yaml"
+OUT = "valve1/command_v"
+
+
+@pytest.fixture
+def rigsim_rt():
+    proc = spawn_rigsim(CYL, "realtime", seed=3)
+    yield proc
+    proc.stop()
+
+
+def dealer(endpoint: str):
+    ctx = zmq.Context()
+    sock = ctx.socket(zmq.DEALER)
+    sock.setsockopt(zmq.LINGER, 0)
+    sock.connect(endpoint)
+    return ctx, sock
+
+
+def call(sock, op: str, **fields) -> dict:
+    sock.send_multipart([b"", pack(request(op, **fields))])
+    assert sock.poll(5000), f"no reply to {op}"
+    while True:
+        reply = unpack(sock.recv_multipart()[-1])
+        if reply.get("op") != "sample":
+            return reply
+
+
+def datagram_client(address: str) -> socket.socket:
+    sock = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)
+    sock.bind(b"")
+    sock.connect(b"\0" + address[1:].encode())
+    sock.settimeout(2.0)
+    return sock
+
+
+def test_the_driver_streams_over_the_datagram_socket_and_controls_the_plant(rigsim_rt):
+    driver = EmulatorDriver(CYL, endpoint=rigsim_rt.ready(), mode="realtime", seed=3)
+    driver.open()
+    try:
+        driver.start()
+        x0 = driver.next_sample(2.0)
+        ticks = [x0.tick]
+        for _ in range(400):  # 0.4 s with the valve open towards extension (+2 V on the 5 V neutral)
+            driver.write({OUT: 7.0})
+            ticks.append(driver.next_sample(2.0).tick)
+        moved = driver.read().truth["x"] - x0.truth["x"]
+        driver.safe()
+        stats = driver.stats()
+    finally:
+        driver.close()
+    assert stats["stream"] == "datagram" and "stream_note" not in stats
+    assert ticks == list(range(ticks[0], ticks[0] + 401))  # every sample, in order
+    assert stats["dropped"] == 0 and stats["errors"] == 0
+    assert moved > 0.005  # the writes reached the valve: the piston extended by more than 5 mm
+
+
+def test_strangers_on_the_datagram_socket_get_nothing_and_change_nothing(rigsim_rt):
+    ctx, sock = dealer(rigsim_rt.ready())
+    try:
+        hello = call(sock, "hello", client="test")
+        offer = hello["datagram"]
+        assert offer["address"].startswith("@") and len(offer["token"]) == 32
+        stranger = datagram_client(offer["address"])
+        stranger.settimeout(0.3)
+        for junk in (b"", b"\xc1\xff garbage", pack({"v": PROTOCOL_VERSION, "op": "attach", "token": "0" * 32}),
+                     pack(request("write", outputs={OUT: 9.0}, ack=True)), pack(request("reset"))):
+            stranger.send(junk)
+            with pytest.raises(TimeoutError):
+                stranger.recv(65536)  # no answer: not attached (a wrong token, or none)
+        status = call(sock, "status")
+        assert status["ok"] and status["outputs"][OUT] == pytest.approx(5.0)  # the write never acted
+        refused = call(sock, "start", stream=True, datagram="f" * 32)
+        assert not refused["ok"] and refused["error"]["code"] == "bad_args"
+        # the token of the latest hello attaches; a second hello takes it back
+        friend = datagram_client(offer["address"])
+        friend.send(pack({"v": PROTOCOL_VERSION, "op": "attach", "token": offer["token"]}))
+        assert unpack(friend.recv(65536))["op"] == "attached"
+        call(sock, "hello", client="test")
+        assert not call(sock, "start", stream=True, datagram=offer["token"])["ok"]
+    finally:
+        sock.close(0)
+        ctx.term()
+
+
+def test_a_non_finite_write_by_datagram_puts_the_channel_safe_and_is_answered(rigsim_rt):
+    ctx, sock = dealer(rigsim_rt.ready())
+    try:
+        offer = call(sock, "hello", client="test")["datagram"]
+        call(sock, "configure", seed=3)
+        dg = datagram_client(offer["address"])
+        dg.send(pack({"v": PROTOCOL_VERSION, "op": "attach", "token": offer["token"]}))
+        assert unpack(dg.recv(65536))["op"] == "attached"
+        assert call(sock, "start", stream=True, datagram=offer["token"])["ok"]
+        first = unpack(dg.recv(65536))
+        assert first["op"] == "sample" and first["sample"]["tick"] == 0  # samples come by datagram
+        dg.send(pack(request("write", tick=0, outputs={OUT: 8.0}, ack=False)))
+        dg.send(pack(request("write", tick=0, outputs={OUT: math.nan}, ack=False)))
+        while True:  # samples, then the refusal of the NaN
+            reply = unpack(dg.recv(65536))
+            if reply.get("op") != "sample":
+                break
+        assert reply["ok"] is False and "nan is not a voltage" in reply["error"]["message"]
+        assert call(sock, "status")["outputs"][OUT] == pytest.approx(5.0)  # the safe value, not 0 V
+    finally:
+        sock.close(0)
+        ctx.term()
+
+
+def test_an_offer_that_cannot_be_reached_leaves_the_stream_on_zeromq(rigsim_rt):
+    driver = EmulatorDriver(CYL, endpoint=rigsim_rt.ready(), mode="realtime", seed=3)
+    driver.open()
+    try:
+        assert driver._t.dgram is not None
+        driver._t.dgram.close()
+        driver._t.dgram = driver._t.dgram_token = None
+        assert not driver._t.attach_datagram({"address": "@no-such-socket", "token": "0" * 32})
+        driver.start()
+        ticks = []
+        for _ in range(50):
+            driver.write({OUT: 5.0})
+            ticks.append(driver.next_sample(2.0).tick)
+        stats = driver.stats()
+    finally:
+        driver.close()
+    assert stats["stream"] == "zeromq" and "no-such-socket" in stats["stream_note"]
+    assert ticks == list(range(ticks[0], ticks[0] + 50))

@@ -19,8 +19,8 @@ import collections
 import os
 import re
 import select
-import socket
 import signal
+import socket
 import subprocess
 import sys
 import tempfile
@@ -37,8 +37,17 @@ from hil.network import curve
 from hil.network.threads import threads_started
 from hil.wire.channels import InputSample, Inventory
 from hil.wire.msgpack_maps import packer
-from hil.wire.rigsim_protocol import (ERR_CONFIG, PROTOCOL_VERSION, SAMPLE_OP, boot_id, describe, pack, request,
-                                      sample_from_wire, unpack)
+from hil.wire.rigsim_protocol import (
+    ERR_CONFIG,
+    PROTOCOL_VERSION,
+    SAMPLE_OP,
+    boot_id,
+    describe,
+    pack,
+    request,
+    sample_from_wire,
+    unpack,
+)
 
 __all__ = ["EmulatorDriver", "spawn_rigsim", "RigsimProcess"]
 
@@ -56,7 +65,8 @@ class RigsimProcess:
     """
 
     def __init__(self, rig: str | Path, mode: str, seed: int, startup_timeout_s: float = 120.0,
-                 priority: int | None = None, wait: bool = True, friction_models: tuple[str, ...] = ()):
+                 priority: int | None = None, wait: bool = True, friction_models: tuple[str, ...] = (),
+                 cpus: tuple[int, ...] | None = None):
         self._stderr = tempfile.TemporaryFile(mode="w+b")
         cmd = [sys.executable, "-m", "rigsim", "serve", "--rig", str(rig), "--mode", mode,
                "--seed", str(seed), "--bind", "tcp://127.0.0.1:0", "--parent", str(os.getpid())]
@@ -64,6 +74,8 @@ class RigsimProcess:
             cmd += ["--friction-model", spec]
         if priority is not None:
             cmd += ["--realtime-priority", str(priority)]
+        if cpus:
+            cmd += ["--cpus", ",".join(map(str, cpus))]
         env = dict(os.environ)
         root = str(Path(__file__).resolve().parent.parent)
         env["PYTHONPATH"] = root + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
@@ -131,8 +143,9 @@ class RigsimProcess:
 
 
 def spawn_rigsim(rig: str | Path, mode: str = "lockstep", seed: int = 0, priority: int | None = None,
-                 wait: bool = True, friction_models: tuple[str, ...] = ()) -> RigsimProcess:
-    return RigsimProcess(rig, mode, seed, priority=priority, wait=wait, friction_models=friction_models)
+                 wait: bool = True, friction_models: tuple[str, ...] = (),
+                 cpus: tuple[int, ...] | None = None) -> RigsimProcess:
+    return RigsimProcess(rig, mode, seed, priority=priority, wait=wait, friction_models=friction_models, cpus=cpus)
 
 
 def _user_friction(overrides: Mapping[str, Any]) -> tuple[str, ...]:
@@ -371,6 +384,8 @@ class EmulatorDriver(Driver):
                 (the runtime passes its loop's priority + 1, so the board's clock preempts the loop,
                 as a hardware board's would); None: the default scheduler
     keys:       CURVE key directory (``hil keys``) for a server off loopback; ``key_name`` its client pair
+    cpus:       spawn://, real time: the CPUs the rigsim process may run on (the runtime gives it those
+                its loop is not pinned to, so the board's clock and the loop do not share a core)
     """
 
     def __init__(
@@ -386,9 +401,11 @@ class EmulatorDriver(Driver):
         priority: int | None = None,
         keys: str | Path | None = None,
         key_name: str = "client",
+        cpus: tuple[int, ...] | None = None,
     ) -> None:
         super().__init__()
         self.priority = priority
+        self.cpus = tuple(cpus) if cpus else None
         self.where = "inproc" if endpoint.startswith("inproc://") else (
             "spawn" if endpoint.startswith("spawn://") else "server")
         if self.where == "inproc" and mode != "lockstep":
@@ -446,7 +463,8 @@ class EmulatorDriver(Driver):
         if self.where == "spawn" and self._proc is None:
             self._proc = spawn_rigsim(self.rig, self.mode, self.seed,
                                       priority=self.priority if self.mode == "realtime" else None, wait=False,
-                                      friction_models=_user_friction(self.overrides))
+                                      friction_models=_user_friction(self.overrides),
+                                      cpus=self.cpus if self.mode == "realtime" else None)
 
     def open(self) -> Inventory:
         if self.where == "inproc":

@@ -15,15 +15,15 @@ import numpy as np
 from hil.config.experiment_config import MAX_SEED
 from hil.config.rig import Rig, default_rig_path, load_rig
 from hil.errors import ConfigError, exit_code_of
+from hil.help_text import plain
 from hil.models.params import plant_params
 from hil.network import curve
 from hil.network.endpoints import parse_endpoint
 from hil.wire.serial_frames import WIRE_VERSION
 from rigsim.board import VirtualBoard
-from hil.help_text import plain
+from rigsim.lifeline import die_with_parent
 from rigsim.openloop import ACTUATORS, COMMAND_COLUMNS, read_commands, simulate
 from rigsim.pty_board import MODE_CHOICES, BoardLink, LineFaults, PtyBoard, no_damage
-from rigsim.lifeline import die_with_parent
 from rigsim.server import MODES, BoardService, serve
 
 __all__ = ["main", "build_parser"]
@@ -96,6 +96,8 @@ def _serve_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--mode", choices=MODES, default="lockstep", help="default %(default)s")
     p.add_argument("--seed", type=_seed, default=0, help="noise seed, 0 .. 2^64 - 1 (default %(default)s)")
     _priority_argument(p)
+    p.add_argument("--cpus", type=_cpus, metavar="LIST", help="run on these CPUs only, e.g. 0 or 0,2-3 "
+                   "(hil run gives a spawned emulator the CPUs its loop is not pinned to)")
     p.add_argument("--keys", metavar="DIR", help="CURVE key directory (hil keys DIR): serve with CURVE, admitting "
                    "only the clients in DIR/authorized/ (required off loopback)")
     p.add_argument("--friction-model", action="append", default=[], metavar="MODULE:FUNCTION",
@@ -103,6 +105,31 @@ def _serve_arguments(p: argparse.ArgumentParser) -> None:
                    "a request can name no other user code")
     p.add_argument("--parent", type=int, metavar="PID", help="stop (outputs safe) when process PID, this "
                    "process's parent, exits (hil run's spawn:// uses it)")
+
+
+def _cpus(text: str) -> tuple[int, ...]:
+    """``0,2-3`` -> (0, 2, 3)."""
+    cpus: list[int] = []
+    try:
+        for part in text.split(","):
+            lo, _, hi = part.strip().partition("-")
+            cpus.extend(range(int(lo), int(hi or lo) + 1))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"a CPU list like 0 or 0,2-3, got {text!r}") from None
+    if not cpus or min(cpus) < 0:
+        raise argparse.ArgumentTypeError(f"a CPU list like 0 or 0,2-3, got {text!r}")
+    return tuple(cpus)
+
+
+def _apply_cpus(cpus: tuple[int, ...] | None) -> None:
+    """Pin this process (and the threads it starts later) to ``cpus``, best effort, with a note."""
+    if not cpus:
+        return
+    try:
+        os.sched_setaffinity(0, cpus)
+    except (OSError, AttributeError, ValueError) as exc:
+        print(f"rigsim: note: CPUs {list(cpus)} refused ({getattr(exc, 'strerror', None) or exc}); running on any",
+              file=sys.stderr, flush=True)
 
 
 def _serve(args: argparse.Namespace) -> int:
@@ -125,6 +152,7 @@ def _serve(args: argparse.Namespace) -> int:
         except ValueError as exc:
             raise ConfigError(str(exc), path="--parent") from None
     _apply_priority(args.realtime_priority)
+    _apply_cpus(args.cpus)
     service = BoardService(path, rig, seed=args.seed, mode=args.mode, friction_models=tuple(args.friction_model))
     if keys is not None:
         print(f"rigsim: CURVE on, {len(keys.authorized)} authorised client key(s) from {keys.directory}",

@@ -37,9 +37,9 @@ from __future__ import annotations
 
 import gc
 import os
+import signal
 import socket
 import sys
-import signal
 import time
 from pathlib import Path
 from typing import Any, Mapping
@@ -47,7 +47,11 @@ from typing import Any, Mapping
 import zmq
 
 import hil
+from hil.config.experiment_config import MAX_SEED
+from hil.config.rig import RIG_OVERRIDE_KEYS, Rig
 from hil.errors import ConfigError
+from hil.models.params import FRICTION_CODES
+from hil.network import curve
 from hil.wire.rigsim_protocol import (
     ERR_BAD_ARGS,
     ERR_BAD_MESSAGE,
@@ -67,10 +71,6 @@ from hil.wire.rigsim_protocol import (
     sample_to_wire,
     unpack,
 )
-from hil.config.experiment_config import MAX_SEED
-from hil.config.rig import RIG_OVERRIDE_KEYS, Rig
-from hil.models.params import FRICTION_CODES
-from hil.network import curve
 from rigsim.board import NonFiniteOutput, UnknownChannel, VirtualBoard
 
 __all__ = ["BoardService", "serve", "MODES", "MAX_REQUEST_BYTES", "MAX_MESSAGE_BYTES"]

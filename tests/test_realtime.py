@@ -14,8 +14,9 @@ import sys
 
 import pytest
 
-from hil.runtime import os_realtime as realtime
 from hil.config.experiment_config import TimingConfig
+from hil.runtime import os_realtime as realtime
+from tests.conftest import RIGS
 
 linux_only = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="Linux scheduling API")
 
@@ -201,3 +202,25 @@ def test_a_drivers_io_threads_get_the_loops_priority_and_lose_it_after():
         other_sock.close(0)
         ctx.term()
         other.term()
+
+
+def test_a_spawned_emulator_runs_on_the_cpus_the_loop_is_not_pinned_to():
+    import argparse
+
+    from drivers.emulator import spawn_rigsim
+    from drivers.urls import _other_cpus
+    from rigsim.command_line import _cpus
+
+    assert _cpus("0,2-3") == (0, 2, 3)
+    with pytest.raises(argparse.ArgumentTypeError):
+        _cpus("-1")
+    mine = sorted(os.sched_getaffinity(0))
+    assert _other_cpus(None) is None and _other_cpus(mine) is None  # nothing asked, or nothing left over
+    if len(mine) < 2:
+        pytest.skip("one CPU: nothing to pin apart")
+    assert _other_cpus([mine[-1]]) == tuple(mine[:-1])
+    proc = spawn_rigsim(RIGS / "cylinder.yaml", "realtime", cpus=(mine[0],))
+    try:
+        assert os.sched_getaffinity(proc.proc.pid) == {mine[0]}
+    finally:
+        proc.stop()

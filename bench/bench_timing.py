@@ -22,6 +22,7 @@ Closed-loop variants:
   dabsmc      configs/cylinder-dabsmc-sine.yaml, default timing      vs cyclictest (SCHED_OTHER)
   pid         configs/cylinder-pid-sine.yaml, default timing         vs cyclictest (SCHED_OTHER)
   dabsmc-rt   DAB-SMC with SCHED_FIFO 80 (rigsim's clock 81)         vs cyclictest -p 80 -m
+  dabsmc-pinned  DAB-SMC, loop pinned to the last CPU, rigsim to the others  vs cyclictest (not run unless named)
 
 Clock variants:
   sleep-only  spin 0, no process options           vs cyclictest (SCHED_OTHER)
@@ -80,6 +81,8 @@ CLOSED_LOOP = {
     "pid": ("cylinder-pid-sine", {}, False),
     "dabsmc-rt": ("cylinder-dabsmc-sine", {"loop.timing.sched_fifo_priority": RT_PRIORITY, "loop.timing.mlockall": True},
                   True),
+    # the loop on the last CPU it may use, the spawned emulator on the others (not run unless named)
+    "dabsmc-pinned": ("cylinder-dabsmc-sine", {"loop.timing.cpu_affinity": [max(os.sched_getaffinity(0))]}, False),
 }
 
 

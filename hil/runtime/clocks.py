@@ -170,6 +170,12 @@ class Clock(abc.ABC):
             return True
         return False
 
+    def _lateness_summary(self) -> dict:
+        """The real-time clocks' common summary: period error, the worst tick, the policy (µs)."""
+        return {"period_error_us": self.stats.period_error.summary_us(),
+                "worst_late_us": self.stats.worst_late_ns / 1e3, "worst_late_tick": self.stats.worst_late_tick,
+                "overrun_policy": self.policy, "overrun_threshold_us": self.threshold_ns / 1e3}
+
     def _overrun(self, k: int, late: int, now: int) -> bool:
         """Book a late start of tick k (``late`` ns); raise under 'stop' when too many in a row.
         True if it was an overrun."""
@@ -322,14 +328,7 @@ class BoardPacedClock(Clock):
 
     def summary(self) -> dict:
         out = super().summary()
-        out.update(
-            period_error_us=self.stats.period_error.summary_us(),
-            worst_late_us=self.stats.worst_late_ns / 1e3,
-            worst_late_tick=self.stats.worst_late_tick,
-            overrun_policy=self.policy,
-            overrun_threshold_us=self.threshold_ns / 1e3,
-            lost_samples=self.lost,
-        )
+        out.update(self._lateness_summary(), lost_samples=self.lost)
         return out
 
 
@@ -392,11 +391,7 @@ class RealtimeClock(Clock):
     def summary(self) -> dict:
         out = super().summary()
         out.update(
-            period_error_us=self.stats.period_error.summary_us(),
-            worst_late_us=self.stats.worst_late_ns / 1e3,
-            worst_late_tick=self.stats.worst_late_tick,
-            overrun_policy=self.policy,
-            overrun_threshold_us=self.threshold_ns / 1e3,
+            self._lateness_summary(),
             spin_us=self._spin_ns / 1e3,
         )
         return out

@@ -203,32 +203,20 @@ def _helpers_fifo(out: Applied, priority: int, threads: Sequence[int]) -> None:
     """The Python helper threads the loop waits on for the interpreter (the log writer) get a
     real-time priority below the loop's: the loop still preempts them, but ordinary load cannot
     stall one while it holds the interpreter (an inversion through the GIL)."""
-    prio = max(1, priority - 10)
-    done = []
-    for tid in threads:
-        try:
-            old = (os.sched_getscheduler(tid), os.sched_getparam(tid))
-            os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(prio))
-            done.append((tid, old))
-        except OSError:
-            pass
-    if done:
-        def undo() -> None:
-            for tid, (policy, param) in done:
-                try:
-                    os.sched_setscheduler(tid, policy, param)
-                except OSError:
-                    pass  # the thread has ended
-
-        out._ok("helpers_fifo", f"SCHED_FIFO priority {prio} on {len(done)} helper thread(s) of the run "
-                                f"(the log writer)", undo)
+    _threads_fifo(out, "helpers_fifo", max(1, priority - 10), threads, "helper thread(s) of the run (the log writer)")
 
 
 def _io_threads_fifo(out: Applied, priority: int, threads: Sequence[int]) -> None:
-    """The driver's I/O threads (a ZeroMQ context's) carry every sample from the socket to the
-    loop and every write back: at the loop's priority, so that ordinary load cannot hold a
-    sample the loop is waiting for. They were started with the driver's socket, before the loop
-    had its priority to inherit."""
+    """The driver's I/O threads (a ZeroMQ context's) carry samples from the socket to the loop
+    and writes back: at the loop's priority, so that ordinary load cannot hold a sample the loop
+    is waiting for. They were started with the driver's socket, before the loop had its
+    priority to inherit."""
+    _threads_fifo(out, "io_threads_fifo", priority, threads,
+                  "I/O thread(s) of the driver (they carry the board's samples to the loop)")
+
+
+def _threads_fifo(out: Applied, key: str, priority: int, threads: Sequence[int], what: str) -> None:
+    """SCHED_FIFO ``priority`` on each of ``threads`` (native ids) that allows it, undone at the end."""
     done = []
     for tid in threads:
         try:
@@ -245,8 +233,7 @@ def _io_threads_fifo(out: Applied, priority: int, threads: Sequence[int]) -> Non
                 except OSError:
                     pass  # the thread has ended
 
-        out._ok("io_threads_fifo", f"SCHED_FIFO priority {priority} on {len(done)} I/O thread(s) of the "
-                                   f"driver (they carry the board's samples to the loop)", undo)
+        out._ok(key, f"SCHED_FIFO priority {priority} on {len(done)} {what}", undo)
 
 
 def apply(config: TimingConfig, helpers: Sequence[int] = (), io_threads: Sequence[int] = ()) -> Applied:

@@ -16,7 +16,7 @@ import time
 
 import pytest
 import yaml
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from hil.cli import main as hil_main
@@ -101,6 +101,8 @@ def test_a_mutated_config_is_accepted_or_refused_by_key_quickly(tmp_path, capsys
 
 @settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(key=st.text(alphabet="abcxyz._-0123456789", min_size=0, max_size=60), raw=st.text(max_size=200))
+@example(key="0", raw="0b_")  # PyYAML's binary-int pattern that its own int() then refuses
+@example(key="seed", raw="0b_")
 def test_random_set_items_are_accepted_or_refused_in_one_line(capsys, key, raw):
     code, err = validate(capsys, CONFIG, f"--set={key}={raw}")
     assert code in (0, 2), err
@@ -116,6 +118,13 @@ def test_random_bytes_as_a_config_file_are_refused_in_one_line(tmp_path, capsys,
     code, err = validate(capsys, f)
     assert code == 2, err  # no random byte string is a valid experiment (it has no name)
     assert_refused(code, err)
+
+
+def test_a_value_yaml_takes_for_a_number_and_cannot_convert_is_refused_by_file(tmp_path, capsys):
+    f = tmp_path / "binary.yaml"
+    f.write_text("name: binary\nseed: 0b_\n")
+    code, err = validate(capsys, f)
+    assert "looks like a number" in assert_refused(code, err)
 
 
 def test_after_the_fuzzing_a_good_config_still_validates(capsys):

@@ -89,6 +89,9 @@ def load_yaml(path: str | Path) -> dict:
         raise ConfigError(f"invalid YAML{where}: {problem}", source=str(p)) from None
     except RecursionError:
         raise ConfigError(f"nested more than {MAX_DEPTH} levels deep", source=str(p)) from None
+    except ValueError as exc:  # PyYAML takes "0b_" for a binary integer, then cannot convert it
+        raise ConfigError(f"invalid YAML: a value that looks like a number and is not one ({exc})",
+                          source=str(p)) from None
     if data is None:
         data = {}
     if not isinstance(data, dict):
@@ -204,7 +207,7 @@ def parse_set_item(item: str) -> tuple[str, Any]:
                           f"got {key.count('.') + 1} parts, {len(key)} characters: {echo(key)}")
     try:
         value = yaml.load(raw, Loader=_Loader) if raw.strip() else None
-    except yaml.YAMLError:
+    except (yaml.YAMLError, ValueError):  # ValueError: PyYAML takes "0b_" for a binary int, then fails on it
         value = raw
     except RecursionError:
         raise ConfigError(f"--set {_cut(key)}: the value is nested more than {MAX_DEPTH} levels deep") from None

@@ -145,6 +145,11 @@ class BoardService:
         self.streaming = False  # real time: samples are pushed to the client that sent `start`
         self.ahead: bytes | None = None  # streaming: the next sample, integrated early, until its instant
         self._shown = None  # while a sample is ahead: the latest one whose instant has passed
+        # streaming, set by the sample clock early in each period: the write answering the latest
+        # sample is noted (``written``) and integrated at DEFER_NS before the next instant,
+        # while the host waits for its next sample, instead of at once, while its tick still runs
+        self.defer_step = False
+        self.written = False
         # real time, same host: the Unix datagram socket the router offers ("@name"), the token the
         # latest hello handed out, the address that attached with it, and the one streamed to
         self.datagram_address: str | None = None
@@ -365,7 +370,10 @@ class BoardService:
         if tick is not None and tick < published:
             self.late_writes += 1
         if self.streaming and self.running and self.ahead is None and tick == self.board.tick:
-            self._step_ahead()
+            if self.defer_step:
+                self.written = True  # the sample clock integrates it later in the period (see _sample_clock)
+            else:
+                self._step_ahead()
         return {"tick": published} if ack else None
 
     def _op_safe(self, msg: Mapping) -> dict:
@@ -478,6 +486,10 @@ def _datagram_socket() -> socket.socket:
 STREAM_HWM = 100
 #: the real-time sample clock sleeps until this long before a sample instant, then spins (ns)
 SPIN_NS = 200_000
+#: streaming: the write answering a sample is integrated this long before the next instant (ns);
+#: the host's tick is over by then (its p99 is ~0.4 ms after the instant) and the plant's period
+#: takes ~0.1 ms to integrate
+DEFER_NS = 350_000
 #: the longest sleep of the sample clock in its last millisecond before a sample instant (ns)
 SLICE_NS = 100_000
 
@@ -645,6 +657,14 @@ def _sample_clock(server: _Router, stop: _StopFlag, poll_ms: int, period: int, n
             continue
         # the next sample's instant (integrated already if the host's write for this period came)
         due = service.epoch_ns + (service.board.tick + (service.ahead is None)) * period
+        if service.ahead is None and service.streaming:
+            # the host's tick for the latest sample is running now; its write is integrated
+            # after it, at DEFER_NS before the instant, so the two do not share a CPU
+            service.defer_step, service.written = True, False
+            server.serve_until(due - DEFER_NS)
+            service.defer_step = False
+            if service.written and service.running and service.ahead is None:
+                service._step_ahead()
         server.serve_until(due - SPIN_NS)
         while service.running and now_ns() < due:
             server.serve_until(0)  # writes that land while spinning act on this period

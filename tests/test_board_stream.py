@@ -56,6 +56,22 @@ def test_a_streamed_session_with_writes_in_time_gives_the_lockstep_bits():
     assert svc.late_writes == 0
 
 
+def test_a_write_noted_early_in_the_period_and_integrated_later_gives_the_same_bits():
+    """The sample clock defers the integration of an early write to late in the period (the host's
+    tick is over by then): the write is noted, the plant not yet advanced; the bits are lockstep's."""
+    svc = service("realtime")
+    assert svc.handle(request("start", stream=True))["ok"]
+    got = []
+    for k in range(300):
+        svc.defer_step, svc.written = True, False  # what the sample clock does after pushing sample k
+        assert svc.handle(request("write", tick=k, outputs={OUT: command(k)}, ack=False)) is None
+        assert svc.written and svc.ahead is None and svc.board.tick == k  # noted, not integrated
+        svc.defer_step = False
+        svc._step_ahead()  # at DEFER_NS before the instant
+        got.append(unpack_sample(svc.take_ahead()))
+    assert got == lockstep_samples(300, command)
+
+
 def test_a_second_write_in_a_period_acts_from_the_next_and_a_late_write_is_counted():
     svc = service("realtime")
     svc.handle(request("start", stream=True))

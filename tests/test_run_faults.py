@@ -151,8 +151,9 @@ def _children(pid: int) -> list[int]:
     return kids
 
 
-def test_emulator_death_is_a_link_failure(tmp_path):
-    cfg = write_cfg(tmp_path, loop__duration_s=60.0)
+@pytest.mark.parametrize("mode", ["lockstep", "realtime"])  # real time: the samples come by datagram
+def test_emulator_death_is_a_link_failure(tmp_path, mode):
+    cfg = write_cfg(tmp_path, loop__duration_s=60.0, driver__mode=mode)
     run = tmp_path / "run"
     p = spawn_hil("run", cfg, "--out", run)
     deadline = time.time() + 60
@@ -166,6 +167,8 @@ def test_emulator_death_is_a_link_failure(tmp_path):
     assert p.returncode == 3, err
     s = summary(run)
     assert "emulator process died (exit code -9)" in s["exit_reason"]
+    if mode == "realtime":
+        assert s["link"]["stream"] == "datagram"
     assert_log_intact(run, s)
 
 

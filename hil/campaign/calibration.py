@@ -41,6 +41,7 @@ from pydantic import Field, model_validator
 
 from hil.campaign.runner import run_campaign
 from hil.campaign.spec import load_campaign
+from hil.campaign.tuning_space import ParameterSpec, SamplerSpec, distribution
 from hil.config.rig import Rig, load_rig
 from hil.config.validation import Strict, load_yaml, validate
 from hil.errors import ConfigError, LinkError
@@ -48,37 +49,11 @@ from hil.log import read_log
 from hil.models.params import GROUPS, plant_params
 from rigsim.board import VirtualBoard
 
-__all__ = ["ParameterRange", "CalibrationFile", "Calibration", "CalibrationResult", "load_calibration",
+__all__ = ["CalibrationFile", "Calibration", "CalibrationResult", "load_calibration",
            "calibrate", "row_ratios", "geometric_mean", "replay_loss", "calibrated_rig_text", "LOG_SCALES"]
 
 #: the scales of the log-replay loss: one encoder count of position, 10 kPa of pressure
 LOG_SCALES = {"pressure_pa": 1.0e4}
-
-
-class ParameterRange(Strict):
-    """One fitted parameter: a float range (``low``, ``high``, ``log``) or ``choices``."""
-
-    low: float | None = None
-    high: float | None = None
-    log: bool = Field(False, description="sample on a log scale (low > 0)")
-    choices: list[Any] | None = None
-
-    @model_validator(mode="after")
-    def _shape(self) -> "ParameterRange":
-        if self.choices is not None:
-            if not self.choices or self.low is not None or self.high is not None:
-                raise ValueError("give either choices or low and high")
-            return self
-        if self.low is None or self.high is None or not self.high > self.low:
-            raise ValueError(f"needs low < high, got low={self.low}, high={self.high}")
-        if self.log and not self.low > 0:
-            raise ValueError("a log range needs low > 0")
-        return self
-
-
-class Sampler(Strict):
-    seed: int = Field(1, description="seed of the TPE sampler")
-    startup_trials: int = Field(10, ge=1, description="random trials before TPE models the objective")
 
 
 class CalibrationFile(Strict):
@@ -94,8 +69,8 @@ class CalibrationFile(Strict):
     metrics: list[Literal["rmse", "sse"]] = Field(default_factory=lambda: ["rmse", "sse"])
     seeds: int = Field(1, ge=1, description="noise seeds per condition and trial")
     duration_s: float | None = Field(None, gt=0, description="run length (s); default: each config's")
-    parameters: dict[str, ParameterRange] = Field(..., min_length=1)
-    sampler: Sampler = Field(default_factory=Sampler)
+    parameters: dict[str, ParameterSpec] = Field(..., min_length=1)
+    sampler: SamplerSpec = Field(default_factory=SamplerSpec)
 
     @model_validator(mode="after")
     def _mode(self) -> "CalibrationFile":
@@ -167,7 +142,7 @@ def load_calibration(path: str | Path) -> Calibration:
     try:
         nominal = _nominal_values(rig, list(spec.parameters))
         for key, rng in spec.parameters.items():
-            for value in (rng.choices or [rng.low, rng.high]):
+            for value in rng.ends():
                 try:
                     plant_params(rig.actuator, rig.valves, rig.load_mass, _merged(rig, {key: value}),
                                  prefix="rig.plant")
@@ -348,14 +323,6 @@ class CalibrationResult:
     paths: dict[str, Path] = field(default_factory=dict)
 
 
-def _distribution(p: ParameterRange):
-    from optuna.distributions import CategoricalDistribution, FloatDistribution
-
-    if p.choices is not None:
-        return CategoricalDistribution(p.choices)
-    return FloatDistribution(p.low, p.high, log=p.log)
-
-
 def calibrate(cal: Calibration, out_dir: str | Path, *, trials: int, jobs: int = 1, scheduler: str | None = None,
               progress=None) -> CalibrationResult:
     """Fit the parameters in ``trials`` Optuna trials (TPE, seeded) and write the report into
@@ -383,7 +350,7 @@ def _calibrate(cal: Calibration, out_dir: str | Path, *, trials: int, engine, pr
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     sampler = optuna.samplers.TPESampler(seed=cal.spec.sampler.seed, n_startup_trials=cal.spec.sampler.startup_trials)
     study = optuna.create_study(direction="minimize", sampler=sampler)
-    dists = {k: _distribution(p) for k, p in cal.spec.parameters.items()}
+    dists = {k: distribution(p) for k, p in cal.spec.parameters.items()}
     recorded = [_read_recorded(p) for p in cal.logs]
 
     def evaluate(values: dict[str, Any], where: Path) -> tuple[float | None, Any]:
@@ -439,7 +406,7 @@ def _merged_identified(rig: Rig, values: dict[str, Any]) -> dict[str, Any]:
     return merged
 
 
-def _range_text(p: ParameterRange) -> str:
+def _range_text(p: ParameterSpec) -> str:
     if p.choices is not None:
         return ", ".join(map(str, p.choices))
     return f"{p.low:g} .. {p.high:g}" + (" (log)" if p.log else "")

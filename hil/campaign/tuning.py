@@ -38,7 +38,7 @@ from hil.campaign.dispatch import ending, run_all
 from hil.campaign.execution import RunRecord, RunTask
 from hil.campaign.runner import CampaignResult, run_campaign, write_run_files
 from hil.campaign.spec import load_campaign
-from hil.campaign.tuning_space import ParameterSpec, Space, configure, load_space
+from hil.campaign.tuning_space import Space, configure, distribution, load_space
 from hil.config.experiment_config import dump_yaml
 from hil.config.validation import load_yaml
 from hil.errors import EXIT_OK, ConfigError
@@ -72,17 +72,6 @@ class TuneResult:
     @property
     def exit_code(self) -> int:
         return ending(self.lost, self.interrupted, EXIT_OK if self.best and self.best["feasible"] else EXIT_NO_FEASIBLE)
-
-
-def distribution(p: ParameterSpec):
-    """The Optuna distribution of a space parameter."""
-    from optuna.distributions import CategoricalDistribution, FloatDistribution, IntDistribution
-
-    if p.choices is not None:
-        return CategoricalDistribution(p.choices)
-    if p.integer:
-        return IntDistribution(int(p.low), int(p.high), log=p.log)
-    return FloatDistribution(p.low, p.high, log=p.log)
 
 
 def _open_study(space: Space, out: Path, resume: bool):

@@ -33,7 +33,7 @@ from hil.config.experiment_config import ExperimentConfig, resolve_config
 from hil.config.validation import Strict, load_yaml, set_path, validate
 from hil.errors import ConfigError
 
-__all__ = ["ParameterSpec", "TuningCondition", "ObjectiveSpec", "SamplerSpec", "ValidationSpec", "TuningSpace",
+__all__ = ["ParameterSpec", "distribution", "TuningCondition", "ObjectiveSpec", "SamplerSpec", "ValidationSpec", "TuningSpace",
            "Space", "load_space", "configure", "METRICS"]
 
 #: summary.json metrics a study may minimise
@@ -75,6 +75,17 @@ class ParameterSpec(Strict):
         if self.integer:
             return [int(self.low), int(self.high)]
         return [self.low, self.high]
+
+
+def distribution(p: ParameterSpec):
+    """The Optuna distribution of a parameter (a tuning space's or a calibration file's)."""
+    from optuna.distributions import CategoricalDistribution, FloatDistribution, IntDistribution
+
+    if p.choices is not None:
+        return CategoricalDistribution(p.choices)
+    if p.integer:
+        return IntDistribution(int(p.low), int(p.high), log=p.log)
+    return FloatDistribution(p.low, p.high, log=p.log)
 
 
 class TuningCondition(Strict):

@@ -33,7 +33,6 @@ from pathlib import Path
 import hil
 from hil.config.experiment_config import ExperimentConfig
 from hil.errors import EXIT_INTERRUPTED, HilError
-from hil.results.plots import plot_run
 from hil.runtime.experiment import run_experiment
 
 __all__ = ["RunRecord", "RunTask", "RunOutput", "execute", "record_from_summary", "read_summary", "failure",
@@ -219,6 +218,8 @@ def _run(task: RunTask, run_dir: Path, stop: _StopWatch | None) -> RunRecord:
 
 
 def _plot(run_dir: Path, shown_as: Path) -> str:
+    from hil.results.plots import plot_run  # matplotlib, only for a campaign run with --plot
+
     try:
         return f"plot: {shown_as / Path(plot_run(run_dir)).name}"
     except Exception as exc:  # a figure is a by-product; its failure is not the run's

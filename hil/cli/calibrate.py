@@ -45,13 +45,13 @@ def run(args: argparse.Namespace) -> int:
     """Run ``hil calibrate`` with parsed ``args``; return the exit code."""
     from hil.campaign.calibration import calibrate, load_calibration
     from hil.campaign.cluster import quiet_engine_logs, scheduler_address
-    from hil.campaign.runner import default_jobs, default_out_dir
+    from hil.campaign.runner import default_out_dir
+    from hil.cli.campaign import jobs_from
 
     quiet_engine_logs()
     try:
         scheduler = scheduler_address(args.scheduler, None)
-        if args.jobs is not None and args.jobs < 1:
-            raise ConfigError(f"must be >= 1, got {args.jobs}", path="--jobs")
+        jobs = jobs_from(args)
         if args.duration is not None and not (args.duration > 0 and math.isfinite(args.duration)):
             raise ConfigError(f"must be > 0 s, got {args.duration}", path="--duration")
         if args.seeds is not None and args.seeds < 1:
@@ -61,7 +61,6 @@ def run(args: argparse.Namespace) -> int:
         if updates:
             cal.spec = cal.spec.model_copy(update=updates)
         out = Path(args.out) if args.out else default_out_dir(f"calibrate-{cal.spec.name}")
-        jobs = args.jobs or default_jobs()
 
         def progress(number, values, loss, best):
             if args.quiet:

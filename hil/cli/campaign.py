@@ -53,6 +53,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--quiet", "-q", action="store_true", help="no progress, only the final line")
 
 
+def jobs_from(args: argparse.Namespace) -> int:
+    """``--jobs``, or the CPUs when it is not given; 0 or less is refused (not taken for "not given")."""
+    from hil.campaign.runner import default_jobs
+
+    if args.jobs is not None and args.jobs < 1:
+        raise ConfigError(f"must be >= 1, got {args.jobs}", path="--jobs")
+    return args.jobs or default_jobs()
+
+
 def add_engine_arguments(parser: argparse.ArgumentParser, *, campaign: bool = True) -> None:
     """The options that say where runs execute (shared with ``hil tune``, which has no campaign
     file to name a scheduler and no run directories to share)."""
@@ -111,14 +120,12 @@ def _plot_campaign(out: Path) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run ``hil campaign`` with parsed ``args``; return the exit code."""
     from hil.campaign.cluster import open_engine, quiet_engine_logs, scheduler_address
-    from hil.campaign.runner import default_jobs
     from hil.campaign.spec import load_campaign
     from hil.config.validation import load_yaml
 
     quiet_engine_logs()
     try:
-        if args.jobs is not None and args.jobs < 1:
-            raise ConfigError(f"must be >= 1, got {args.jobs}", path="--jobs")
+        jobs = jobs_from(args)
         if args.retries < 0:
             raise ConfigError(f"must be >= 0, got {args.retries}", path="--retries")
         with contextlib.ExitStack() as stack:
@@ -126,7 +133,7 @@ def run(args: argparse.Namespace) -> int:
             if not args.list:   # the cluster starts while the campaign file is checked
                 from_file = load_yaml(args.campaign).get("scheduler")
                 scheduler = scheduler_address(args.scheduler, from_file if isinstance(from_file, str) else None)
-                engine = stack.enter_context(open_engine(scheduler, args.jobs or default_jobs(),
+                engine = stack.enter_context(open_engine(scheduler, jobs,
                                                          retries=args.retries))
             campaign = load_campaign(args.campaign, duration_s=args.duration, seeds=args.seeds,
                                      endpoint="spawn://" if args.socket else None, only=args.only)

@@ -47,8 +47,8 @@ def run(args: argparse.Namespace) -> int:
     """Run ``hil tune`` with parsed ``args``; return the exit code."""
     from hil.campaign.cluster import quiet_engine_logs, scheduler_address
     from hil.campaign.progress import PlainTrialProgress, RichTrialProgress
-    from hil.campaign.runner import default_jobs
     from hil.campaign.tuning import tune
+    from hil.cli.campaign import jobs_from
     from hil.config.experiment_config import read_config
     from hil.config.validation import load_yaml
 
@@ -56,8 +56,7 @@ def run(args: argparse.Namespace) -> int:
     command = "hil tune " + " ".join(shlex.quote(a) for a in sys.argv[2:]) if sys.argv[1:2] == ["tune"] else \
         f"hil tune {args.config} --space {args.space} --trials {args.trials} --out {args.out}"
     try:
-        if args.jobs is not None and args.jobs < 1:
-            raise ConfigError(f"must be >= 1, got {args.jobs}", path="--jobs")
+        jobs = jobs_from(args)
         if args.retries < 0:
             raise ConfigError(f"must be >= 0, got {args.retries}", path="--retries")
         scheduler = scheduler_address(args.scheduler, None)
@@ -68,7 +67,7 @@ def run(args: argparse.Namespace) -> int:
             name = Path(args.space).stem
             progress = RichTrialProgress(actuator, metric, name) if sys.stderr.isatty() \
                 else PlainTrialProgress(actuator, metric)
-        result = tune(args.config, args.space, args.out, trials=args.trials, jobs=args.jobs or default_jobs(),
+        result = tune(args.config, args.space, args.out, trials=args.trials, jobs=jobs,
                       scheduler=scheduler, resume=args.resume, retries=args.retries, progress=progress,
                       command=command)
     except HilError as exc:

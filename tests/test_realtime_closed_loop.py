@@ -67,6 +67,7 @@ def test_real_time_over_the_socket_tracks_like_lockstep(name, lockstep_rmse, tmp
     r, s = hil_run(name, "--mode", "realtime", *FIFO, "--out", str(tmp_path / "rt"))
     check_run(r, s, lockstep_rmse[name])
     assert s["link"]["timeouts"] == 0
+    assert s["link"]["stream"] == "datagram"  # a spawned emulator streams by datagram (ZeroMQ for requests)
 
 
 @pytest.mark.parametrize("name", ["cylinder-pid-sine", "cylinder-dabsmc-sine"])

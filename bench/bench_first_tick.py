@@ -1,0 +1,83 @@
+"""First-tick benchmark: what tick 0 costs against the median tick, run after run.
+
+Runs ``--runs`` short real-time runs of a config (the emulator spawned, board pacing, overrun
+policy ``count``) and prints, per run, the host's work in tick 0 (``timing.stages_us.
+first_tick_work``), the median tick's, their ratio, and tick 0's slowest stage. With
+``--without-rehearsal`` the rehearsal the runtime does right after the start exchange is skipped
+(the warm-up before it still runs), to show what that rehearsal buys.
+
+Usage::
+
+    python bench/bench_first_tick.py                                  # 12 runs of 1 s, DAB-SMC
+    python bench/bench_first_tick.py --runs 8 --without-rehearsal
+    python bench/bench_first_tick.py --config configs/cylinder-pid-sine.yaml
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+import tempfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--config", default=str(ROOT / "configs" / "cylinder-dabsmc-sine.yaml"))
+    ap.add_argument("--runs", type=int, default=12)
+    ap.add_argument("--duration", type=float, default=1.0, help="seconds per run (default 1)")
+    ap.add_argument("--without-rehearsal", action="store_true",
+                    help="skip the rehearsal right after the start exchange")
+    args = ap.parse_args()
+
+    from hil import api
+    from hil.runtime import timing_stats
+    from hil.runtime.loop import Loop
+
+    first_stamps: list = []
+    add = timing_stats.StageTimes.add
+
+    def keep_first(self, stamps):
+        if not first_stamps:
+            first_stamps.append(stamps)
+        add(self, stamps)
+
+    timing_stats.StageTimes.add = keep_first
+    if args.without_rehearsal:
+        warm_up = Loop.warm_up
+
+        def before_start_only(self, sample, rounds=3):
+            if rounds != 1:  # the runtime's post-start rehearsal is the one-round call
+                warm_up(self, sample, rounds)
+
+        Loop.warm_up = before_start_only
+
+    stages = timing_stats.STAGES
+    ratios = []
+    print(f"# {Path(args.config).name}, {args.runs} runs of {args.duration:g} s, "
+          f"{'without' if args.without_rehearsal else 'with'} the rehearsal after start; µs")
+    print("| run | tick 0 | median tick | ratio | tick 0's slowest stage |")
+    print("| ---: | ---: | ---: | ---: | --- |")
+    for i in range(args.runs):
+        first_stamps.clear()
+        with tempfile.TemporaryDirectory() as tmp:
+            r = api.run(args.config, Path(tmp) / "run", mode="realtime", duration_s=args.duration,
+                        set=["loop.timing.overrun_policy=count"])
+        st = r.summary["timing"]["stages_us"]
+        ratio = st["first_tick_work"] / st["work"]["p50"]
+        ratios.append(ratio)
+        s = first_stamps[0]
+        per_stage = {stages[j]: (s[j + 1] - s[j]) / 1e3 for j in range(len(stages))}
+        worst = max(per_stage, key=per_stage.get)
+        print(f"| {i + 1} | {st['first_tick_work']:.0f} | {st['work']['p50']:.0f} | {ratio:.1f} | "
+              f"{worst} {per_stage[worst]:.0f} |")
+    print(f"\nratio: median {statistics.median(ratios):.2f}, min {min(ratios):.2f}, max {max(ratios):.2f}; "
+          f"{sum(r <= 2.0 for r in ratios)} of {len(ratios)} runs within 2x")
+
+
+if __name__ == "__main__":
+    main()

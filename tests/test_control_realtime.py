@@ -27,10 +27,12 @@ def comm(tid: int) -> str:
 
 
 def in_loop_thread(fn):
-    """Run ``fn`` in a thread made SCHED_FIFO and pinned to CPU 0, as realtime.apply would."""
+    """Run ``fn`` in a thread made SCHED_FIFO and pinned to CPU 0, as realtime.apply would; return
+    its value and the thread's native id (joined, the thread may linger in /proc a moment)."""
     box = {}
 
     def body():
+        box["tid"] = threading.get_native_id()
         try:
             os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(10))
         except PermissionError:
@@ -51,7 +53,7 @@ def in_loop_thread(fn):
         pytest.skip("SCHED_FIFO not permitted here")
     if "error" in box:
         raise box["error"]
-    return box["value"]
+    return box["value"], box["tid"]
 
 
 def test_helper_threads_started_from_a_realtime_loop_thread_are_ordinary(tmp_path):
@@ -66,9 +68,9 @@ def test_helper_threads_started_from_a_realtime_loop_thread_are_ordinary(tmp_pat
         server = ControlServer("tcp://127.0.0.1:*", handle=run.handle, remote=remote, secure=True).start()
         return remote, server
 
-    remote, server = in_loop_thread(start)
+    (remote, server), loop_tid = in_loop_thread(start)
     try:
-        helpers = task_ids() - before
+        helpers = task_ids() - before - {loop_tid}
         names = {tid: comm(tid) for tid in helpers}
         assert any(n.startswith("ZMQbg") for n in names.values()), names  # libzmq's I/O and reaper threads
         assert server._thread.native_id in helpers and remote.authenticator.thread.native_id in helpers

@@ -63,6 +63,7 @@ from hil.wire.serial_frames import (
     unpack_hello,
 )
 from rigsim.board import UnknownChannel, VirtualBoard
+from rigsim.collector import CollectorHold
 
 __all__ = ["BoardLink", "LineFaults", "PtyBoard", "MODE_CHOICES", "no_damage"]
 
@@ -443,8 +444,13 @@ class PtyBoard:
     def serve(self, poll_s: float = 0.05) -> str:
         """Answer on the pty until :meth:`request_stop`; return the reason."""
         link = self.link
+        collector = CollectorHold()  # held while the board streams: a collection would stall its clock
         try:
             while self.stop_reason is None:
+                if link.streaming:
+                    collector.hold()
+                else:
+                    collector.release()
                 link.poll_clock()
                 self._flush()
                 deadline = link.next_deadline_ns()
@@ -464,6 +470,7 @@ class PtyBoard:
                     self._flush()
         finally:
             link.board.safe()
+            collector.release()
         return self.stop_reason
 
     def _flush(self) -> None:

@@ -35,7 +35,6 @@ examples:
 
 from __future__ import annotations
 
-import gc
 import os
 import signal
 import socket
@@ -72,6 +71,7 @@ from hil.wire.rigsim_protocol import (
     unpack,
 )
 from rigsim.board import NonFiniteOutput, UnknownChannel, VirtualBoard
+from rigsim.collector import CollectorHold
 
 __all__ = ["BoardService", "serve", "MODES", "MAX_REQUEST_BYTES", "MAX_MESSAGE_BYTES"]
 
@@ -637,16 +637,8 @@ def _serve_realtime(server: _Router, stop: _StopFlag, poll_ms: int) -> None:
     service = server.service
     period = service.period_ns
     now_ns = time.monotonic_ns
-    # a full collection of this process's heap (numba's objects) takes tens of ms: the board's
-    # clock must not wait for one. What exists now is frozen; the per-sample temporaries are
-    # acyclic and freed by reference counting.
-    gc.freeze()
-    gc.disable()
-    try:
+    with CollectorHold():  # the board's clock must not wait for a collection of tens of ms
         _sample_clock(server, stop, poll_ms, period, now_ns)
-    finally:
-        gc.enable()
-        gc.unfreeze()
 
 
 def _sample_clock(server: _Router, stop: _StopFlag, poll_ms: int, period: int, now_ns) -> None:

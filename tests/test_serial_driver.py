@@ -7,6 +7,7 @@ Everything on the line is the real protocol; faults are injected into the bytes,
 from __future__ import annotations
 
 import contextlib
+import gc
 import math
 import random
 import re
@@ -427,6 +428,27 @@ def test_realtime_stream_is_paced_by_the_board_and_outputs_apply():
     assert st["skipped"] == ticks[-1] + 1 - 300  # every tick of the stream not returned
     assert st["crc_errors"] == st["dropped"] == 0
     assert board["writes"] == 300 and board["outputs_v"] == [pytest.approx(6.5, abs=2e-4)]
+
+
+def test_the_collector_is_held_off_while_the_board_streams_and_given_back_after():
+    """A full collection of an emulator's heap takes tens of ms (numba's objects): while the
+    stream runs the board's process must not run one, or its clock misses dozens of samples."""
+    assert gc.isenabled()
+    with pty_board() as pty:
+        drv = SerialDAQDriver(pty.path, mode="realtime", timeout_s=1.0)
+        drv.open()
+        assert gc.isenabled()  # a session alone changes nothing
+        drv.start()
+        for _ in range(20):
+            drv.next_sample(1.0)
+        streaming = gc.isenabled(), gc.get_freeze_count()
+        drv.close()  # STOP and BYE: the stream ends
+        deadline = time.monotonic() + 2
+        while not gc.isenabled() and time.monotonic() < deadline:
+            time.sleep(0.01)
+        after = gc.isenabled(), gc.get_freeze_count()
+    assert streaming[0] is False and streaming[1] > 0
+    assert after == (True, 0)
 
 
 def test_realtime_hands_out_every_sample_in_order_and_catches_up_after_a_hiccup():

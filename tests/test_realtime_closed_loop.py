@@ -4,8 +4,9 @@ board on a pty: each run completes and tracks as well as the same config in lock
 stopped by the overrun policy with exit 4 and a complete log, never by a position limit.
 
 The loop asks for SCHED_FIFO (and a spawned or started emulator runs one step above it), as a
-lab rig's real-time host would; where this machine refuses it, a clean stop by the overrun
-policy is the accepted outcome, not a pass of the tracking check.
+lab rig's real-time host would, and stops for overruns only after 100 late ticks in a row; where
+this machine refuses SCHED_FIFO, a clean stop by the overrun policy is the accepted outcome, not a
+pass of the tracking check.
 """
 
 from __future__ import annotations
@@ -24,7 +25,12 @@ from hil.log import read_log
 
 ROOT = Path(__file__).resolve().parent.parent
 DURATION = "5"
-FIFO = ["--set", "loop.timing.sched_fifo_priority=50"]
+FIFO = ["--set", "loop.timing.sched_fifo_priority=50",
+        # one stall of the machine (a shared CI host, another VM) of D ms is followed by about D
+        # late ticks while the loop catches up on the queued samples: the default of 20 in a row
+        # stops at a 20 ms stall, which these tests of tracking are not about (bench/ measures
+        # lateness). A run still stops, and fails here, if the host cannot keep up for 0.1 s.
+        "--set", "loop.timing.max_consecutive_overruns=100"]
 
 
 def hil_run(config: str, *args: str, timeout: float = 180) -> tuple[subprocess.CompletedProcess, dict]:

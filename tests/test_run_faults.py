@@ -153,7 +153,9 @@ def _children(pid: int) -> list[int]:
 
 @pytest.mark.parametrize("mode", ["lockstep", "realtime"])  # real time: the samples come by datagram
 def test_emulator_death_is_a_link_failure(tmp_path, mode):
-    cfg = write_cfg(tmp_path, loop__duration_s=60.0, driver__mode=mode)
+    # late ticks are counted, not a stop: on a loaded machine an overrun stop could end the run
+    # (and its emulator) before the kill this test is about
+    cfg = write_cfg(tmp_path, loop__duration_s=60.0, driver__mode=mode, loop__timing__overrun_policy="count")
     run = tmp_path / "run"
     p = spawn_hil("run", cfg, "--out", run)
     deadline = time.time() + 60
@@ -161,7 +163,7 @@ def test_emulator_death_is_a_link_failure(tmp_path, mode):
         time.sleep(0.1)
     time.sleep(1.0)
     kids = _children(p.pid)
-    assert len(kids) == 1
+    assert len(kids) == 1, p.poll()
     os.kill(kids[0], signal.SIGKILL)
     out, err = p.communicate(timeout=60)
     assert p.returncode == 3, err

@@ -270,6 +270,25 @@ def test_drop_policy_counts_and_reports(tmp_path):
     assert overflow.fields == {"stream": "signals", "dropped": 900, "first_tick": 100, "last_tick": 999}
 
 
+def test_a_writer_idle_before_the_first_tick_does_not_make_it_hand_over(tmp_path):
+    """The writer starts before the warm-up; its flush requests while the loop holds no rows must
+    not make tick 0 hand over a batch of one (a queue put and a thread wake-up inside tick 0)."""
+    log = RunLog(tmp_path / "log.mcap", columns=["x"], metadata={}, batch_ticks=100, flush_interval_s=0.01)
+    log.start()
+    time.sleep(0.1)  # several flush intervals with nothing recorded
+    log.record(0, (0.0,))
+    handed_over = not log._queue.empty() or not log._sig_ticks
+    deadline = time.monotonic() + 5  # once the loop holds rows, partial batches are asked for again
+    while not log._want_sig and time.monotonic() < deadline:
+        time.sleep(0.002)
+    log.record(1, (1.0,))
+    later = not log._sig_ticks
+    log.close()
+    assert not handed_over
+    assert later  # tick 1 came after a request: both rows handed over in one batch
+    assert read_log(tmp_path / "log.mcap").tick.tolist() == [0, 1]
+
+
 def test_block_policy_raises_after_the_bound(tmp_path):
     log = RunLog(tmp_path / "log.mcap", columns=["x"], metadata={}, batch_ticks=10,
                  queue_ticks=10, overflow="block", block_timeout_s=0.05)

@@ -407,7 +407,10 @@ class RunLog:
                 requested = False
                 continue
             if not requested and now >= next_flush - grace:
-                self._want_sig = self._want_tim = True
+                # only when the loop holds rows: before tick 0 (the writer starts before the
+                # warm-up) a request would make tick 0 hand over a batch of one, ~50 µs of it
+                if self._sig_ticks or self._tim_ticks:
+                    self._want_sig = self._want_tim = True
                 requested = True
             wake = next_flush if requested else next_flush - grace
             try:

@@ -100,16 +100,21 @@ class Recorder:
         self.log = log
         self.chain = chain
         self.n = 0
-        self.e = np.zeros(n_ticks)
+        # written through now (np.full, not np.zeros): np.zeros maps pages the OS zeroes on first
+        # touch, a page fault inside a tick every 512 ticks, tick 0's the slowest
+        self.e = np.full(n_ticks, 0.0)
         self.e_true = np.full(n_ticks, np.nan)
-        self.u_sat = np.zeros(n_ticks)
-        self.x_ref = np.zeros(n_ticks)
+        self.u_sat = np.full(n_ticks, 0.0)
+        self.x_ref = np.full(n_ticks, 0.0)
         self.row: list[float] = []
 
     def rehearse(self, t: float, sample, meas, ref, u: float, u_sat: float,
                  outputs: Mapping[str, float], internals: Mapping[str, float]) -> None:
-        """Build a row as :meth:`record` would, keeping nothing (the warm-up before tick 0)."""
-        self._row(t, sample, meas, ref, u, u_sat, outputs, internals)
+        """Build a row as :meth:`record` would, keeping nothing (the warm-up before tick 0): the
+        row is dropped and tick 0 writes over the slots written here."""
+        _, e, e_true = self._row(t, sample, meas, ref, u, u_sat, outputs, internals)
+        if len(self.e):
+            self.e[0], self.e_true[0], self.u_sat[0], self.x_ref[0] = e, e_true, u_sat, ref.x
 
     def record(self, k: int, t: float, sample, meas, ref, u: float, u_sat: float,
                outputs: Mapping[str, float], internals: Mapping[str, float]) -> None:

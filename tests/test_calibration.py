@@ -92,7 +92,7 @@ def test_thesis_mode_in_ci_size(tmp_path):
         "parameters": {"friction.sigma_2": {"low": 20.0, "high": 80.0}, "beam.load_mass_basis": {"choices": ["external", "total"]}},
         "sampler": {"seed": 1, "startup_trials": 2}})
     cal = load_calibration(cal_file)
-    result = calibrate(cal, tmp_path / "out", trials=2, jobs=2)
+    result = calibrate(cal, tmp_path / "out", trials=2, jobs=2, retries=0)  # no worker dies: none needed
     rep = result.report
     assert rep["train"] == ["smc-sine"] and rep["held_out"] == ["dabsmc-sine", "dabsmc-nofc-sine"]
     direct = run_campaign(load_campaign(cal.campaign_path, duration_s=1.0, seeds=1, only=["dabsmc-sine"]),
@@ -135,6 +135,13 @@ def test_cli_refuses_a_bad_file_with_exit_2(tmp_path):
                         str(tmp_path / "o")], capture_output=True, text=True, timeout=120)
     assert p.returncode == 2
     assert "logs.0" in p.stderr and "is not a run directory" in p.stderr
+
+
+def test_cli_refuses_negative_retries_naming_the_option(tmp_path):
+    p = subprocess.run([sys.executable, "-m", "hil", "calibrate", str(tmp_path / "any.yaml"), "--retries", "-1",
+                        "--out", str(tmp_path / "o")], capture_output=True, text=True, timeout=120)
+    assert p.returncode == 2
+    assert "--retries" in p.stderr and "must be >= 0, got -1" in p.stderr
 
 
 @pytest.mark.parametrize("actuator", ["cylinder", "muscles"])

@@ -131,11 +131,14 @@ def test_keys_that_can_change_live():
     assert "structure" in not_live_reason("controller.options.observer")
 
 
-def test_hil_ctl_set_changes_the_logged_gain_of_a_real_run_from_the_next_tick(tmp_path):
-    """A PID run on a rigsim process over its socket (lockstep, 60 s of plant time, ended by a
-    remote stop); `hil ctl set` from another process while it goes."""
+@pytest.mark.parametrize("mode", ["lockstep", "realtime"])
+def test_hil_ctl_set_changes_the_logged_gain_of_a_real_run_from_the_next_tick(tmp_path, mode):
+    """A PID run on a rigsim process (lockstep over its socket, or real time paced by its
+    datagram stream; at most 60 s, ended by a remote stop); `hil ctl set` from another process
+    while it goes. In real time late ticks are counted, not a stop: this test is about the change."""
     endpoint = f"tcp://127.0.0.1:{free_port()}"
-    cfg = load_experiment(PID_CFG, overrides={"loop.duration_s": 60.0, "driver.mode": "lockstep",
+    cfg = load_experiment(PID_CFG, overrides={"loop.duration_s": 60.0, "driver.mode": mode,
+                                              "loop.timing.overrun_policy": "count",
                                               "monitor.control": endpoint})
     out: dict = {}
 
@@ -154,6 +157,7 @@ def test_hil_ctl_set_changes_the_logged_gain_of_a_real_run_from_the_next_tick(tm
     assert reply["changes"] == [{"key": "controller.gains.kp", "old": 75.0, "new": 70.0}]
     assert json.loads(out["get"].stdout)["value"] == 70.0
     assert result.exit_code == 0 and result.summary["exit_reason"] == "stopped remotely"
+    assert result.summary["mode"] == mode
     assert result.summary["parameters"]["changes"] == [
         {"tick": first, "t": pytest.approx(first * 1e-3), "key": "controller.gains.kp", "old": 75.0, "new": 70.0}]
     log = read_log(tmp_path / "run")

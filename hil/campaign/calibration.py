@@ -39,6 +39,7 @@ import numpy as np
 import yaml
 from pydantic import Field, model_validator
 
+from hil.campaign.cluster import DEFAULT_RETRIES
 from hil.campaign.runner import run_campaign
 from hil.campaign.spec import load_campaign
 from hil.campaign.tuning_space import ParameterSpec, SamplerSpec, distribution
@@ -240,12 +241,13 @@ def _campaign_file(cal: Calibration, conditions: Sequence[str], rig_file: Path, 
     return path
 
 
-def _run_rows(cal: Calibration, values: dict[str, Any], conditions: Sequence[str], out: Path, engine) -> dict:
+def _run_rows(cal: Calibration, values: dict[str, Any], conditions: Sequence[str], out: Path, engine,
+              retries: int = DEFAULT_RETRIES) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     rig_file = out / "rig.yaml"
     rig_file.write_text(calibrated_rig_text(cal, values))
     camp = load_campaign(_campaign_file(cal, conditions, rig_file, out / "campaign.yaml"))
-    done = run_campaign(camp, out / "campaign", engine=engine)
+    done = run_campaign(camp, out / "campaign", engine=engine, retries=retries)
     if done.interrupted:  # Ctrl-C reached the campaign's runs: the calibration stops too
         raise KeyboardInterrupt
     if done.lost:  # the scheduler went away: nothing later can run either
@@ -324,21 +326,23 @@ class CalibrationResult:
 
 
 def calibrate(cal: Calibration, out_dir: str | Path, *, trials: int, jobs: int = 1, scheduler: str | None = None,
-              progress=None) -> CalibrationResult:
+              retries: int = DEFAULT_RETRIES, progress=None) -> CalibrationResult:
     """Fit the parameters in ``trials`` Optuna trials (TPE, seeded) and write the report into
     ``out_dir``: ``trials.csv``, ``report.md``, ``report.json`` and the calibrated rig file.
     Thesis mode runs every trial's rows on one Dask engine for the whole fit (a LocalCluster of
-    ``jobs`` workers, or the cluster at ``scheduler``); log mode replays in this process.
+    ``jobs`` workers, or the cluster at ``scheduler``; a run whose worker died is run again up to
+    ``retries`` times); log mode replays in this process.
     ``progress(number, values, loss, best_loss)`` is called after each trial."""
     if cal.campaign_path is None:
-        return _calibrate(cal, out_dir, trials=trials, engine=None, progress=progress)
+        return _calibrate(cal, out_dir, trials=trials, engine=None, retries=retries, progress=progress)
     from hil.campaign.cluster import open_engine
 
-    with open_engine(scheduler, jobs) as engine:
-        return _calibrate(cal, out_dir, trials=trials, engine=engine, progress=progress)
+    with open_engine(scheduler, jobs, retries=retries) as engine:
+        return _calibrate(cal, out_dir, trials=trials, engine=engine, retries=retries, progress=progress)
 
 
-def _calibrate(cal: Calibration, out_dir: str | Path, *, trials: int, engine, progress) -> CalibrationResult:
+def _calibrate(cal: Calibration, out_dir: str | Path, *, trials: int, engine, retries: int,
+               progress) -> CalibrationResult:
     import optuna
 
     if trials < 1:
@@ -355,7 +359,7 @@ def _calibrate(cal: Calibration, out_dir: str | Path, *, trials: int, engine, pr
 
     def evaluate(values: dict[str, Any], where: Path) -> tuple[float | None, Any]:
         if cal.campaign_path is not None:
-            results = _run_rows(cal, values, cal.train, where, engine)
+            results = _run_rows(cal, values, cal.train, where, engine, retries)
             rows = row_ratios(results, cal.spec.metrics)
             return _loss(rows), rows
         rig = cal.rig.model_copy(update={"identified": _merged_identified(cal.rig, values)})
@@ -383,7 +387,7 @@ def _calibrate(cal: Calibration, out_dir: str | Path, *, trials: int, engine, pr
     result = CalibrationResult(out, best, float(study.best_value), nominal_loss, history)
     result.paths["trials"] = _write_trials(out / "trials.csv", cal.keys, history)
     if cal.campaign_path is not None:
-        result.report = _thesis_report(cal, best, out, engine)
+        result.report = _thesis_report(cal, best, out, engine, retries)
     else:
         result.report = {"mode": "logs", "logs": [str(p) for p in cal.logs], "nominal_loss": nominal_loss,
                          "best_loss": result.best_loss}
@@ -421,12 +425,12 @@ def _write_trials(path: Path, keys: Sequence[str], history: Sequence[dict]) -> P
     return path
 
 
-def _thesis_report(cal: Calibration, best: dict[str, Any], out: Path, engine) -> dict[str, Any]:
+def _thesis_report(cal: Calibration, best: dict[str, Any], out: Path, engine, retries: int) -> dict[str, Any]:
     every = cal.train + cal.held_out
     report: dict[str, Any] = {"mode": "thesis", "campaign": str(cal.campaign_path), "train": cal.train,
                               "held_out": cal.held_out, "seeds": cal.spec.seeds, "metrics": cal.spec.metrics}
     for which, values in (("nominal", {}), ("calibrated", best)):
-        results = _run_rows(cal, values, every, out / f"final-{which}", engine)
+        results = _run_rows(cal, values, every, out / f"final-{which}", engine, retries)
         rows = row_ratios(results, cal.spec.metrics)
         report[which] = {
             "rows": rows, "unit": results["display"]["unit"], "scale": results["display"]["scale"],

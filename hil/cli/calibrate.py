@@ -30,10 +30,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     """The ``hil calibrate`` options."""
     parser.add_argument("calibration", metavar="FILE.yaml", help="calibration file (see docs/calibration.md)")
     parser.add_argument("--trials", type=int, default=30, metavar="N", help="Optuna trials (default 30)")
+    from hil.cli.campaign import add_engine_arguments
+
     parser.add_argument("--jobs", "-j", type=int, metavar="N", help="workers of the local Dask cluster that runs "
                         "every trial's campaign (default: the CPUs)")
-    parser.add_argument("--scheduler", metavar="ADDR", help="run the trials' campaigns on the Dask cluster of this "
-                        "scheduler (tcp://HOST:8786); default: DASK_SCHEDULER_ADDRESS, or a local cluster")
+    add_engine_arguments(parser, campaign=False)  # --scheduler, --retries
     parser.add_argument("--out", metavar="DIR", help="output directory (default runs/calibrate-<name>-<timestamp>)")
     parser.add_argument("--duration", type=float, metavar="S", help="run length of every run (s), overriding the file")
     parser.add_argument("--seeds", type=int, metavar="N", help="noise seeds per condition, overriding the file")
@@ -52,6 +53,8 @@ def run(args: argparse.Namespace) -> int:
     try:
         scheduler = scheduler_address(args.scheduler, None)
         jobs = jobs_from(args)
+        if args.retries < 0:
+            raise ConfigError(f"must be >= 0, got {args.retries}", path="--retries")
         if args.duration is not None and not (args.duration > 0 and math.isfinite(args.duration)):
             raise ConfigError(f"must be > 0 s, got {args.duration}", path="--duration")
         if args.seeds is not None and args.seeds < 1:
@@ -74,7 +77,8 @@ def run(args: argparse.Namespace) -> int:
                 else f"{len(cal.logs)} recorded run(s)"
             print(f"hil calibrate: {cal.spec.name}: {len(cal.keys)} parameters, {args.trials} trials on {what} "
                   f"-> {out}", file=sys.stderr)
-        result = calibrate(cal, out, trials=args.trials, jobs=jobs, scheduler=scheduler, progress=progress)
+        result = calibrate(cal, out, trials=args.trials, jobs=jobs, scheduler=scheduler, retries=args.retries,
+                           progress=progress)
         if args.write_rig:
             shutil.copyfile(result.paths["rig"], args.write_rig)
     except KeyboardInterrupt:

@@ -3,7 +3,7 @@
 The run is a PID experiment on a rigsim process (lockstep over its socket, ended by a remote
 stop). The client subscribes to ``/signals``, decodes the CDR messages with the log's schema and
 finds the logged values bit for bit; it reads and sets a gain through the parameter messages
-Foxglove's Parameters panel sends.
+Foxglove's Parameters panel sends, and sees the change arrive on ``/events`` as the log has it.
 """
 
 from __future__ import annotations
@@ -38,7 +38,9 @@ def _connect(url: str, deadline_s: float = 60.0):
             time.sleep(0.1)
 
 
-def _recv_json(ws, op: str, timeout: float = 10.0, request_id: str | None = None) -> dict:
+def _recv_json(ws, op: str, timeout: float = 10.0, request_id: str | None = None, on_binary=None) -> dict:
+    """The next JSON message ``op`` (with ``request_id``); binary messages meanwhile go to
+    ``on_binary`` (or are dropped)."""
     end = time.monotonic() + timeout
     while time.monotonic() < end:
         msg = ws.recv(timeout=max(0.01, end - time.monotonic()))
@@ -46,6 +48,8 @@ def _recv_json(ws, op: str, timeout: float = 10.0, request_id: str | None = None
             body = json.loads(msg)
             if body.get("op") == op and (request_id is None or body.get("id") == request_id):
                 return body
+        elif on_binary is not None:
+            on_binary(msg)
     raise AssertionError(f"no {op!r} message within {timeout} s")
 
 
@@ -61,19 +65,30 @@ def test_a_foxglove_client_receives_the_logged_signals_and_sets_a_gain(tmp_path)
             channels = {c["topic"]: c for c in _recv_json(ws, "advertise")["channels"]}
             got["channels"] = channels
             ws.send(json.dumps({"op": "subscribe", "subscriptions": [
-                {"id": 7, "channelId": channels["/signals"]["id"]}]}))
-            while len(got["messages"]) < 30:
-                msg = ws.recv(timeout=10)
+                {"id": 7, "channelId": channels["/signals"]["id"]}, {"id": 8, "channelId": channels["/events"]["id"]}]}))
+            got["events"] = []
+
+            def take(msg):
                 if isinstance(msg, bytes) and msg[0] == 0x01:
-                    got["messages"].append(msg)
+                    sub_id, stamp = struct.unpack_from("<IQ", msg, 1)
+                    if sub_id == 7 and len(got["messages"]) < 30:  # the first 30 of /signals
+                        got["messages"].append(msg)
+                    elif sub_id == 8:
+                        got["events"].append((stamp, json.loads(msg[13:])))
+
+            while len(got["messages"]) < 30:
+                take(ws.recv(timeout=10))
             ws.send(json.dumps({"op": "getParameters", "parameterNames": [], "id": "get"}))
-            got["params"] = _recv_json(ws, "parameterValues", request_id="get")
+            got["params"] = _recv_json(ws, "parameterValues", request_id="get", on_binary=take)
             ws.send(json.dumps({"op": "setParameters", "id": "bad", "parameters": [
                 {"name": "controller.gains.kp", "value": -1.0, "type": "float64"}]}))
-            got["refusal"] = _recv_json(ws, "status")
+            got["refusal"] = _recv_json(ws, "status", on_binary=take)
             ws.send(json.dumps({"op": "setParameters", "id": "set", "parameters": [
                 {"name": "controller.gains.kp", "value": 70.0, "type": "float64"}]}))
-            got["set"] = _recv_json(ws, "parameterValues", request_id="set")
+            got["set"] = _recv_json(ws, "parameterValues", request_id="set", on_binary=take)
+            end = time.monotonic() + 10  # the change, as the log has it, on /events
+            while not any(e["name"] == "set" for _, e in got["events"]) and time.monotonic() < end:
+                take(ws.recv(timeout=10))
 
     result = run_operated(cfg, tmp_path / "run", client, control)
     assert result.exit_code == 0 and result.summary["exit_reason"] == "stopped remotely"
@@ -106,6 +121,14 @@ def test_a_foxglove_client_receives_the_logged_signals_and_sets_a_gain(tmp_path)
     fox = result.summary["foxglove"]
     assert fox["parameter_sets"] == 1 and fox["parameter_refusals"] == 1 and fox["sent"] >= 30
     assert result.summary["parameters"]["changes"][0]["tick"] == event.tick
+    # /events: the log's foxglove.Log messages, live, stamped with their tick's wall-clock time
+    ev = got["channels"]["/events"]
+    assert (ev["encoding"], ev["schemaName"], ev["schemaEncoding"]) == ("json", "foxglove.Log", "jsonschema")
+    ((stamp, live),) = [(t, e) for t, e in got["events"] if e["name"] == "set"]
+    assert live["tick"] == event.tick and live["fields"] == event.fields and live["message"] == event.text
+    assert live["level"] == 2 and stamp > 1.6e18
+    assert live["timestamp"] == {"sec": stamp // 1_000_000_000, "nsec": stamp % 1_000_000_000}
+    assert fox["events_sent"] >= 2  # the start (published before the client came) and the change
 
 
 @pytest.mark.parametrize("text, ok", [("8765", ("127.0.0.1", 8765)), ("ws://localhost:9000", ("127.0.0.1", 9000)),

@@ -47,6 +47,7 @@ __all__ = [
     "CDR_LE_HEADER",
     "EVENT_SCHEMA_NAME",
     "EVENT_SCHEMA",
+    "event_payload",
     "LEVELS",
     "level_of",
     "RowLayout",
@@ -287,8 +288,14 @@ def event_message(
 ) -> tuple[int, int, bytes]:
     """``(log_time_ns, sequence, JSON payload)`` of one event, as a ``foxglove.Log``."""
     log_time = max(int(tick), 0) * period_ns
+    return log_time, int(tick), event_payload(tick, kind, text, level, fields, log_time)
+
+
+def event_payload(tick: int, kind: str, text: str, level: str, fields: Mapping[str, Any], stamp_ns: int) -> bytes:
+    """The JSON ``foxglove.Log`` of one event, stamped ``stamp_ns`` (the log: ns since the start of
+    the run; the live Foxglove server: wall-clock ns, as its signals)."""
     body = {
-        "timestamp": {"sec": log_time // 1_000_000_000, "nsec": log_time % 1_000_000_000},
+        "timestamp": {"sec": stamp_ns // 1_000_000_000, "nsec": stamp_ns % 1_000_000_000},
         "level": LEVELS[level],
         "message": text,
         "name": kind,
@@ -297,7 +304,7 @@ def event_message(
         "tick": int(tick),
         "fields": dict(fields),
     }
-    return log_time, int(tick), to_json(body).encode()
+    return to_json(body).encode()
 
 
 def record_dtype(n_values: int) -> np.dtype:

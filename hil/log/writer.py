@@ -154,6 +154,7 @@ class RunLog:
         self._queue: queue.Queue = queue.Queue(maxsize=streams * (int(queue_ticks) // self._batch))
         self._events: collections.deque = collections.deque()
         self._events_dropped = 0
+        self._listeners: list = []
         self._error: BaseException | None = None
         self._thread: threading.Thread | None = None
         self._summary: Mapping[str, Any] | None = None
@@ -253,7 +254,18 @@ class RunLog:
         if len(self._events) >= _MAX_PENDING_EVENTS:
             self._events_dropped += 1
             return
-        self._events.append((int(tick), str(kind), str(text), level, fields))
+        event = (int(tick), str(kind), str(text), level, fields)
+        self._events.append(event)
+        for listener in self._listeners:
+            try:
+                listener(*event)
+            except Exception:  # a live viewer never costs the log an event
+                pass
+
+    def add_event_listener(self, listener) -> None:
+        """Call ``listener(tick, kind, text, level, fields)`` with every event logged from now on,
+        on the thread that logs it (the live Foxglove server's ``/events``); it must not block."""
+        self._listeners.append(listener)
 
     def close(self, *, summary: Mapping[str, Any] | None = None, timeout_s: float = 10.0) -> None:
         """Hand over what is pending, write the summary and the MCAP index, join the writer.

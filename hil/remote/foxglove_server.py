@@ -11,10 +11,13 @@ Set ``monitor.foxglove`` (``hil run --foxglove PORT``) and open Foxglove → *Op
   ``monitor.rate_hz``-th of a second;
 - ``/timing``: ``period_error_us`` and ``compute_us`` of the same ticks (``pneuhil/msg/Timing``).
 
+- ``/events``: the log's events as they are logged (start, marks, pause and resume, live
+  parameter changes, faults, the stop reason), the log's JSON ``foxglove.Log`` messages, so
+  Foxglove's *Log* panel lists them live.
+
 Message times are wall-clock: the time of the first published tick plus k·T_s, so the plots
 scroll with the run and carry no network jitter (the log file's times count from the start of
-the run instead). The events (start, stop, marks, live changes) are not streamed: they are in the
-log.
+the run instead); an event's time (and its ``timestamp`` field) is that of its tick.
 
 **Parameters.** Foxglove's *Parameters* panel shows the run's live parameters (:mod:`hil.remote.live_parameters`: gains, reference amplitude and
 frequency, limits) and edits them like ``hil ctl set``: checked as at load, applied between two
@@ -37,7 +40,16 @@ import time
 from typing import Any, Sequence
 
 from hil.errors import ConfigError
-from hil.log.layout import SIGNALS_TOPIC, TIMING_TOPIC, RowLayout
+from hil.log.layout import (
+    EVENT_SCHEMA,
+    EVENT_SCHEMA_NAME,
+    EVENTS_TOPIC,
+    SIGNALS_TOPIC,
+    TIMING_TOPIC,
+    RowLayout,
+    event_payload,
+    to_json,
+)
 from hil.remote.live_parameters import LiveParameters, NotApplied
 
 __all__ = ["FoxgloveServer", "TIMING_COLUMNS"]
@@ -83,6 +95,10 @@ class FoxgloveServer:
         self._context = fg.Context()
         self._signals, self._sig_index = self._channel(fg, RowLayout.build(list(columns), "Signals"), SIGNALS_TOPIC)
         self._timing, _ = self._channel(fg, RowLayout.build(list(TIMING_COLUMNS), "Timing"), TIMING_TOPIC)
+        self._events = fg.Channel(EVENTS_TOPIC, message_encoding="json", context=self._context,
+                                  schema=fg.Schema(name=EVENT_SCHEMA_NAME, encoding="jsonschema",
+                                                   data=to_json(EVENT_SCHEMA).encode()))
+        self.events_sent = 0
         self._sig_format = struct.Struct(f"<4sq{len(columns)}d")
         self._tim_format = struct.Struct("<4sq2d")
         self.sent = 0
@@ -125,6 +141,19 @@ class FoxgloveServer:
             self.errors += 1
             self.last_error = f"{type(exc).__name__}: {exc}"
 
+    def event(self, tick: int, kind: str, text: str, level: str, fields) -> None:
+        """Publish one logged event on ``/events`` (a :meth:`hil.log.RunLog.add_event_listener`;
+        any thread that logs one)."""
+        if self._t0_ns is None:
+            self._t0_ns = time.time_ns() - max(tick, 0) * self._dt_ns
+        stamp = self._t0_ns + max(tick, 0) * self._dt_ns
+        try:
+            self._events.log(event_payload(tick, kind, text, level, fields, stamp), log_time=stamp)
+            self.events_sent += 1
+        except Exception as exc:  # never let a viewer end the run
+            self.errors += 1
+            self.last_error = f"{type(exc).__name__}: {exc}"
+
     def close(self) -> None:
         """Stop the server (connected clients see it close)."""
         server, self._server = getattr(self, "_server", None), None
@@ -133,7 +162,8 @@ class FoxgloveServer:
 
     def stats(self) -> dict:
         return {"endpoint": self.url, "decimation": self.decimation, "rate_hz": 1.0 / (self.dt * self.decimation),
-                "sent": self.sent, "errors": self.errors, "last_error": self.last_error,
+                "sent": self.sent, "events_sent": self.events_sent, "errors": self.errors,
+                "last_error": self.last_error,
                 "parameter_sets": self.parameter_sets, "parameter_refusals": self.parameter_refusals}
 
     # -- parameters (the SDK's threads) ----------------------------------------------------

@@ -62,9 +62,13 @@ def build_hooks(handle) -> list:
             hooks.append(live)
         if plan.foxglove is not None:
             host, port = plan.foxglove
-            hooks.append(FoxgloveServer(host, port, columns=handle.recorder.columns, dt=handle.loop.dt,
-                                        decimation=plan.decimation, clock=handle.clock, live=live,
-                                        name=f"pneuhil {handle.cfg.name}"))
+            fox = FoxgloveServer(host, port, columns=handle.recorder.columns, dt=handle.loop.dt,
+                                 decimation=plan.decimation, clock=handle.clock, live=live,
+                                 name=f"pneuhil {handle.cfg.name}")
+            hooks.append(fox)
+            log = getattr(handle.recorder, "log", None)
+            if log is not None:
+                log.add_event_listener(fox.event)  # /events: what the log gets, as it gets it
         if plan.control is not None:
             server = ControlServer(plan.control.url, handle=handle, remote=remote, secure=plan.control_secure,
                                    telemetry=publisher, config_path="monitor.control", live=live)

@@ -105,6 +105,9 @@ class Driver(abc.ABC):
     endpoint: str = ""
     #: Real time: the board's sample clock can pace the loop (``next_sample`` is implemented).
     board_paced: bool = False
+    #: real time, after :meth:`start`: when the board takes the run's tick-0 sample, on this host's
+    #: monotonic clock (ns), if the board told; None: now, or not known
+    first_sample_ns: int | None = None
 
     def __init__(self) -> None:
         self._inventory: Inventory | None = None

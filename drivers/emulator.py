@@ -503,7 +503,11 @@ class EmulatorDriver(Driver):
     def start(self) -> None:
         if self.mode == "realtime":
             token = getattr(self._t, "dgram_token", None)
-            self._call("start", stream=True, **({"datagram": token} if token else {}))
+            reply = self._call("start", stream=True, **({"datagram": token} if token else {}))
+            t0, tick, period = reply.get("t0_ns"), reply.get("tick"), reply.get("period_ns")
+            if token and all(type(v) is int for v in (t0, tick, period)):
+                # a datagram stream is same-host: the server's monotonic clock is this one
+                self.first_sample_ns = t0 + tick * period
 
     def next_sample(self, timeout_s: float, *, newest: bool = False) -> InputSample:
         got = self._t.receive_sample(timeout_s, self.link)

@@ -143,6 +143,9 @@ class BoardService:
         self.running = mode == "lockstep"  # real time: the sample clock runs from `start` on
         self.epoch_ns = time.monotonic_ns()
         self.streaming = False  # real time: samples are pushed to the client that sent `start`
+        self.first_due = False  # streaming: the sample the clock starts at is not pushed yet
+        self.first_due_ns = 0
+        self.first_message = b""
         self.ahead: bytes | None = None  # streaming: the next sample, integrated early, until its instant
         self._shown = None  # while a sample is ahead: the latest one whose instant has passed
         # streaming, set by the sample clock early in each period: the write answering the latest
@@ -161,7 +164,7 @@ class BoardService:
         """Real time: stop the sample clock (after a reset or configure: the plant waits for `start`)."""
         if self.mode == "realtime":
             self.running = False
-            self.streaming = False
+            self.streaming = self.first_due = False
             self.stream_datagram = None
             self.ahead = self._shown = None
 
@@ -327,9 +330,15 @@ class BoardService:
                     and self.datagram_peer is not None):
                 raise _BadArgs("'datagram' must be the token of the latest hello, attached on the datagram "
                                "socket, with stream: true")
-        self.epoch_ns = time.monotonic_ns() - self.board.tick * self.period_ns
+        lead = START_LEAD_PERIODS if stream else 0  # a REQ client reads the current sample at once
+        self.epoch_ns = time.monotonic_ns() + (lead - self.board.tick) * self.period_ns
         self.board.last_write_tick = self.board.tick  # the watchdog counts from the start
         self.running = True
+        # the sample the clock starts at, pushed at its instant (a write that comes before it may
+        # integrate the period after it already: its message and instant are kept here)
+        self.first_due = stream
+        self.first_due_ns = self.epoch_ns + self.board.tick * self.period_ns
+        self.first_message = self.sample_message() if stream else b""
         self.streaming = stream
         self.stream_datagram = self.datagram_peer if datagram is not None else None
         return {"tick": self.board.tick, "t0_ns": self.epoch_ns, "period_ns": self.period_ns}
@@ -492,6 +501,12 @@ SPIN_NS = 200_000
 DEFER_NS = 350_000
 #: the longest sleep of the sample clock in its last millisecond before a sample instant (ns)
 SLICE_NS = 100_000
+#: real time, streaming: the sample the clock starts at is taken this many periods after `start`,
+#: as a hardware-timed board takes its first sample on a clock edge after its start trigger; the
+#: reply, which names that instant (`t0_ns`), reaches the host before the sample does, so the
+#: host's tick 0 can start on the sample's arrival like every later tick (with the sample pushed
+#: along with the reply, tick 0 began 0.3-1.4 ms late, inside the emulator's next period)
+START_LEAD_PERIODS = 2
 
 
 class _Router:
@@ -566,8 +581,6 @@ class _Router:
                 self.sock.send_multipart(envelope + [reply], zmq.NOBLOCK)
             except zmq.Again:
                 pass  # the client is not reading: its loss
-        if self.stream_peer is not None and not was_streaming:
-            self.push_sample()  # the sample the clock starts at
 
     def push_sample(self, message: bytes | None = None) -> None:
         """Push ``message`` (default: the latest sample's) to the client that started the stream."""
@@ -646,6 +659,15 @@ def _sample_clock(server: _Router, stop: _StopFlag, poll_ms: int, period: int, n
     while stop.reason is None:
         if not service.running:
             server.serve_pending(poll_ms)
+            continue
+        if service.first_due:  # the sample the clock starts at, at its instant
+            due = service.first_due_ns
+            server.serve_until(due - SPIN_NS)
+            while service.running and now_ns() < due:
+                server.serve_until(0)
+            if service.running and service.first_due and stop.reason is None:
+                service.first_due = False
+                server.push_sample(service.first_message)
             continue
         # the next sample's instant (integrated already if the host's write for this period came)
         due = service.epoch_ns + (service.board.tick + (service.ahead is None)) * period

@@ -33,6 +33,10 @@ from hil.runtime.signal_chain import check_inventory
 
 __all__ = ["run_experiment", "RunResult", "RunHandle"]
 
+#: real time: the rehearsal after ``start`` begins this long before a board's announced first
+#: sample (ns): it takes about 0.1 ms, and time.sleep may wake ~0.1 ms late
+REHEARSAL_LEAD_NS = 300_000
+
 
 @dataclass
 class RunHandle:
@@ -177,7 +181,14 @@ def run_experiment(cfg: ExperimentConfig, run_dir: str | Path, *, parts: Parts |
             if realtime:
                 # once more, now: the start exchange ran other code since the warm-up, and a
                 # first tick that finds the stages' code and data cold costs 2-3x a tick
-                # (bench/bench_timing.py); ~0.1 ms of tick 0's period error buys it back
+                # (bench/bench_first_tick.py). A board that takes its first sample later (rigsim
+                # streaming: two periods after `start`) is waited for, so that the rehearsal
+                # ends just before the sample comes and tick 0 starts on it
+                first_ns = driver.first_sample_ns
+                if first_ns is not None and clock.kind == "board":
+                    wait_ns = first_ns - REHEARSAL_LEAD_NS - time.monotonic_ns()
+                    if 0 < wait_ns < 1_000_000_000:
+                        time.sleep(wait_ns / 1e9)
                 loop.warm_up(first, rounds=1)
             summary["startup_s"] = os_realtime.process_age_s()  # from the command to tick 0
             outcome = _run_with_signals(loop)

@@ -502,6 +502,7 @@ class EmulatorDriver(Driver):
 
     def start(self) -> None:
         if self.mode == "realtime":
+            self.first_sample_ns = None
             token = getattr(self._t, "dgram_token", None)
             reply = self._call("start", stream=True, **({"datagram": token} if token else {}))
             t0, tick, period = reply.get("t0_ns"), reply.get("tick"), reply.get("period_ns")

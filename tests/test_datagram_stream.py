@@ -124,6 +124,28 @@ def test_a_non_finite_write_by_datagram_puts_the_channel_safe_and_is_answered(ri
         ctx.term()
 
 
+def test_the_first_sample_comes_two_periods_after_start_at_the_instant_the_reply_names(rigsim_rt):
+    """As a hardware-timed board after its start trigger: the reply names the first sample's
+    instant, the sample is taken then (not with the reply), and the driver hands the instant to
+    the runtime, which readies tick 0 for it."""
+    import time
+
+    driver = EmulatorDriver(CYL, endpoint=rigsim_rt.ready(), mode="realtime", seed=3)
+    driver.open()
+    try:
+        tick = driver.read().tick
+        before = time.monotonic_ns()
+        driver.start()
+        first = driver.first_sample_ns
+        s = driver.next_sample(2.0)
+        got = time.monotonic_ns()
+    finally:
+        driver.close()
+    assert s.tick == tick and s.sampled_ns == first  # the current sample, stamped with its instant
+    assert first >= before + 2 * 1_000_000  # two periods after the request left
+    assert got >= first  # not pushed before its instant
+
+
 def test_an_offer_that_cannot_be_reached_leaves_the_stream_on_zeromq(rigsim_rt):
     driver = EmulatorDriver(CYL, endpoint=rigsim_rt.ready(), mode="realtime", seed=3)
     driver.open()

@@ -2,7 +2,8 @@
 
 Runs ``--runs`` short real-time runs of a config (the emulator spawned, board pacing, overrun
 policy ``count``) and prints, per run, the host's work in tick 0 (``timing.stages_us.
-first_tick_work``), the median tick's, their ratio, and tick 0's slowest stage. With
+first_tick_work``), the median tick's, their ratio, tick 0's slowest stage, and how late tick 0
+and the median tick started after their samples' instants (the log's ``period_error_us``). With
 ``--without-rehearsal`` the rehearsal the runtime does right after the start exchange is skipped
 (the warm-up before it still runs), to show what that rehearsal buys.
 
@@ -35,6 +36,7 @@ def main() -> None:
     args = ap.parse_args()
 
     from hil import api
+    from hil.log import read_log
     from hil.runtime import timing_stats
     from hil.runtime.loop import Loop
 
@@ -60,13 +62,14 @@ def main() -> None:
     ratios = []
     print(f"# {Path(args.config).name}, {args.runs} runs of {args.duration:g} s, "
           f"{'without' if args.without_rehearsal else 'with'} the rehearsal after start; µs")
-    print("| run | tick 0 | median tick | ratio | tick 0's slowest stage |")
-    print("| ---: | ---: | ---: | ---: | --- |")
+    print("| run | tick 0 | median tick | ratio | tick 0's slowest stage | tick 0 late | median late |")
+    print("| ---: | ---: | ---: | ---: | --- | ---: | ---: |")
     for i in range(args.runs):
         first_stamps.clear()
         with tempfile.TemporaryDirectory() as tmp:
             r = api.run(args.config, Path(tmp) / "run", mode="realtime", duration_s=args.duration,
                         set=["loop.timing.overrun_policy=count"])
+            late0 = read_log(Path(tmp) / "run").timing["period_error_us"][0]
         st = r.summary["timing"]["stages_us"]
         ratio = st["first_tick_work"] / st["work"]["p50"]
         ratios.append(ratio)
@@ -74,7 +77,7 @@ def main() -> None:
         per_stage = {stages[j]: (s[j + 1] - s[j]) / 1e3 for j in range(len(stages))}
         worst = max(per_stage, key=per_stage.get)
         print(f"| {i + 1} | {st['first_tick_work']:.0f} | {st['work']['p50']:.0f} | {ratio:.1f} | "
-              f"{worst} {per_stage[worst]:.0f} |")
+              f"{worst} {per_stage[worst]:.0f} | {late0:.0f} | {r.summary['timing']['period_error_us']['p50']:.0f} |")
     print(f"\nratio: median {statistics.median(ratios):.2f}, min {min(ratios):.2f}, max {max(ratios):.2f}; "
           f"{sum(r <= 2.0 for r in ratios)} of {len(ratios)} runs within 2x")
 

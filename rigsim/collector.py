@@ -1,7 +1,7 @@
 """The garbage collector held off while a board's sample clock runs.
 
-A full collection of an emulator process's heap (numba's and NumPy's objects) takes 15–60 ms on
-a laptop-class CPU: long enough that a real-time board would miss dozens of sample instants and
+A full collection of an emulator process's heap (numba's and NumPy's objects) takes tens of ms:
+long enough that a real-time board would miss dozens of sample instants and
 the host's loop would stop for overruns. While a stream runs, what exists is frozen (moved out of
 the collector's reach, :func:`gc.freeze`) and automatic collection is off; the per-sample
 temporaries are acyclic and freed by reference counting. When the stream ends the collector is

@@ -143,9 +143,8 @@ class BoardService:
         self.running = mode == "lockstep"  # real time: the sample clock runs from `start` on
         self.epoch_ns = time.monotonic_ns()
         self.streaming = False  # real time: samples are pushed to the client that sent `start`
-        self.first_due = False  # streaming: the sample the clock starts at is not pushed yet
-        self.first_due_ns = 0
-        self.first_message = b""
+        #: streaming, until pushed: (instant in monotonic ns, message) of the sample the clock starts at
+        self.first_sample: tuple[int, bytes] | None = None
         self.ahead: bytes | None = None  # streaming: the next sample, integrated early, until its instant
         self._shown = None  # while a sample is ahead: the latest one whose instant has passed
         # streaming, set by the sample clock early in each period: the write answering the latest
@@ -164,7 +163,8 @@ class BoardService:
         """Real time: stop the sample clock (after a reset or configure: the plant waits for `start`)."""
         if self.mode == "realtime":
             self.running = False
-            self.streaming = self.first_due = False
+            self.streaming = False
+            self.first_sample = None
             self.stream_datagram = None
             self.ahead = self._shown = None
 
@@ -336,9 +336,8 @@ class BoardService:
         self.running = True
         # the sample the clock starts at, pushed at its instant (a write that comes before it may
         # integrate the period after it already: its message and instant are kept here)
-        self.first_due = stream
-        self.first_due_ns = self.epoch_ns + self.board.tick * self.period_ns
-        self.first_message = self.sample_message() if stream else b""
+        self.first_sample = (self.epoch_ns + self.board.tick * self.period_ns, self.sample_message()) \
+            if stream else None
         self.streaming = stream
         self.stream_datagram = self.datagram_peer if datagram is not None else None
         return {"tick": self.board.tick, "t0_ns": self.epoch_ns, "period_ns": self.period_ns}
@@ -505,7 +504,7 @@ SLICE_NS = 100_000
 #: as a hardware-timed board takes its first sample on a clock edge after its start trigger; the
 #: reply, which names that instant (`t0_ns`), reaches the host before the sample does, so the
 #: host's tick 0 can start on the sample's arrival like every later tick (with the sample pushed
-#: along with the reply, tick 0 began 0.3-1.4 ms late, inside the emulator's next period)
+#: along with the reply, tick 0 began late, inside the emulator's next period: bench_first_tick.py)
 START_LEAD_PERIODS = 2
 
 
@@ -654,20 +653,26 @@ def _serve_realtime(server: _Router, stop: _StopFlag, poll_ms: int) -> None:
         _sample_clock(server, stop, poll_ms, period, now_ns)
 
 
+def _until_instant(server: _Router, due: int, now_ns) -> None:
+    """Serve requests until ``due`` (monotonic ns): asleep until SPIN_NS before it, then spinning,
+    so the instant does not depend on the kernel's wake-up (writes that land while spinning act on
+    this period); early if the clock stops."""
+    server.serve_until(due - SPIN_NS)
+    while server.service.running and now_ns() < due:
+        server.serve_until(0)
+
+
 def _sample_clock(server: _Router, stop: _StopFlag, poll_ms: int, period: int, now_ns) -> None:
     service = server.service
     while stop.reason is None:
         if not service.running:
             server.serve_pending(poll_ms)
             continue
-        if service.first_due:  # the sample the clock starts at, at its instant
-            due = service.first_due_ns
-            server.serve_until(due - SPIN_NS)
-            while service.running and now_ns() < due:
-                server.serve_until(0)
-            if service.running and service.first_due and stop.reason is None:
-                service.first_due = False
-                server.push_sample(service.first_message)
+        if service.first_sample is not None:  # the sample the clock starts at, at its instant
+            _until_instant(server, service.first_sample[0], now_ns)
+            if service.running and service.first_sample is not None and stop.reason is None:
+                server.push_sample(service.first_sample[1])
+                service.first_sample = None
             continue
         # the next sample's instant (integrated already if the host's write for this period came)
         due = service.epoch_ns + (service.board.tick + (service.ahead is None)) * period
@@ -679,9 +684,7 @@ def _sample_clock(server: _Router, stop: _StopFlag, poll_ms: int, period: int, n
             service.defer_step = False
             if service.written and service.running and service.ahead is None:
                 service._step_ahead()
-        server.serve_until(due - SPIN_NS)
-        while service.running and now_ns() < due:
-            server.serve_until(0)  # writes that land while spinning act on this period
+        _until_instant(server, due, now_ns)
         if not service.running or stop.reason is not None:
             continue
         if service.ahead is not None:

@@ -242,7 +242,7 @@ def _campaign_file(cal: Calibration, conditions: Sequence[str], rig_file: Path, 
 
 
 def _run_rows(cal: Calibration, values: dict[str, Any], conditions: Sequence[str], out: Path, engine,
-              retries: int = DEFAULT_RETRIES) -> dict:
+              retries: int) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     rig_file = out / "rig.yaml"
     rig_file.write_text(calibrated_rig_text(cal, values))

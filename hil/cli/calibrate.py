@@ -28,10 +28,10 @@ exit codes: 0 done, 2 bad calibration file or usage, 3 the Dask scheduler is unr
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """The ``hil calibrate`` options."""
-    parser.add_argument("calibration", metavar="FILE.yaml", help="calibration file (see docs/calibration.md)")
-    parser.add_argument("--trials", type=int, default=30, metavar="N", help="Optuna trials (default 30)")
     from hil.cli.campaign import add_engine_arguments
 
+    parser.add_argument("calibration", metavar="FILE.yaml", help="calibration file (see docs/calibration.md)")
+    parser.add_argument("--trials", type=int, default=30, metavar="N", help="Optuna trials (default 30)")
     parser.add_argument("--jobs", "-j", type=int, metavar="N", help="workers of the local Dask cluster that runs "
                         "every trial's campaign (default: the CPUs)")
     add_engine_arguments(parser, campaign=False)  # --scheduler, --retries
@@ -47,14 +47,12 @@ def run(args: argparse.Namespace) -> int:
     from hil.campaign.calibration import calibrate, load_calibration
     from hil.campaign.cluster import quiet_engine_logs, scheduler_address
     from hil.campaign.runner import default_out_dir
-    from hil.cli.campaign import jobs_from
+    from hil.cli.campaign import jobs_from, retries_from
 
     quiet_engine_logs()
     try:
         scheduler = scheduler_address(args.scheduler, None)
-        jobs = jobs_from(args)
-        if args.retries < 0:
-            raise ConfigError(f"must be >= 0, got {args.retries}", path="--retries")
+        jobs, retries = jobs_from(args), retries_from(args)
         if args.duration is not None and not (args.duration > 0 and math.isfinite(args.duration)):
             raise ConfigError(f"must be > 0 s, got {args.duration}", path="--duration")
         if args.seeds is not None and args.seeds < 1:
@@ -77,7 +75,7 @@ def run(args: argparse.Namespace) -> int:
                 else f"{len(cal.logs)} recorded run(s)"
             print(f"hil calibrate: {cal.spec.name}: {len(cal.keys)} parameters, {args.trials} trials on {what} "
                   f"-> {out}", file=sys.stderr)
-        result = calibrate(cal, out, trials=args.trials, jobs=jobs, scheduler=scheduler, retries=args.retries,
+        result = calibrate(cal, out, trials=args.trials, jobs=jobs, scheduler=scheduler, retries=retries,
                            progress=progress)
         if args.write_rig:
             shutil.copyfile(result.paths["rig"], args.write_rig)

@@ -62,6 +62,13 @@ def jobs_from(args: argparse.Namespace) -> int:
     return args.jobs or default_jobs()
 
 
+def retries_from(args: argparse.Namespace) -> int:
+    """``--retries``, refused below 0."""
+    if args.retries < 0:
+        raise ConfigError(f"must be >= 0, got {args.retries}", path="--retries")
+    return args.retries
+
+
 def add_engine_arguments(parser: argparse.ArgumentParser, *, campaign: bool = True) -> None:
     """The options that say where runs execute (shared with ``hil tune``, which has no campaign
     file to name a scheduler and no run directories to share)."""
@@ -125,16 +132,13 @@ def run(args: argparse.Namespace) -> int:
 
     quiet_engine_logs()
     try:
-        jobs = jobs_from(args)
-        if args.retries < 0:
-            raise ConfigError(f"must be >= 0, got {args.retries}", path="--retries")
+        jobs, retries = jobs_from(args), retries_from(args)
         with contextlib.ExitStack() as stack:
             engine = None
             if not args.list:   # the cluster starts while the campaign file is checked
                 from_file = load_yaml(args.campaign).get("scheduler")
                 scheduler = scheduler_address(args.scheduler, from_file if isinstance(from_file, str) else None)
-                engine = stack.enter_context(open_engine(scheduler, jobs,
-                                                         retries=args.retries))
+                engine = stack.enter_context(open_engine(scheduler, jobs, retries=retries))
             campaign = load_campaign(args.campaign, duration_s=args.duration, seeds=args.seeds,
                                      endpoint="spawn://" if args.socket else None, only=args.only)
             if args.list:

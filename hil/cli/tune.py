@@ -48,7 +48,7 @@ def run(args: argparse.Namespace) -> int:
     from hil.campaign.cluster import quiet_engine_logs, scheduler_address
     from hil.campaign.progress import PlainTrialProgress, RichTrialProgress
     from hil.campaign.tuning import tune
-    from hil.cli.campaign import jobs_from
+    from hil.cli.campaign import jobs_from, retries_from
     from hil.config.experiment_config import read_config
     from hil.config.validation import load_yaml
 
@@ -56,9 +56,7 @@ def run(args: argparse.Namespace) -> int:
     command = "hil tune " + " ".join(shlex.quote(a) for a in sys.argv[2:]) if sys.argv[1:2] == ["tune"] else \
         f"hil tune {args.config} --space {args.space} --trials {args.trials} --out {args.out}"
     try:
-        jobs = jobs_from(args)
-        if args.retries < 0:
-            raise ConfigError(f"must be >= 0, got {args.retries}", path="--retries")
+        jobs, retries = jobs_from(args), retries_from(args)
         scheduler = scheduler_address(args.scheduler, None)
         progress = None
         if not args.quiet:
@@ -68,7 +66,7 @@ def run(args: argparse.Namespace) -> int:
             progress = RichTrialProgress(actuator, metric, name) if sys.stderr.isatty() \
                 else PlainTrialProgress(actuator, metric)
         result = tune(args.config, args.space, args.out, trials=args.trials, jobs=jobs,
-                      scheduler=scheduler, resume=args.resume, retries=args.retries, progress=progress,
+                      scheduler=scheduler, resume=args.resume, retries=retries, progress=progress,
                       command=command)
     except HilError as exc:
         print(f"hil tune: error: {exc}", file=sys.stderr)

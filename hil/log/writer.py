@@ -420,7 +420,7 @@ class RunLog:
                 continue
             if not requested and now >= next_flush - grace:
                 # only when the loop holds rows: before tick 0 (the writer starts before the
-                # warm-up) a request would make tick 0 hand over a batch of one, ~50 µs of it
+                # warm-up) a request would make tick 0 hand over a batch of one, its costliest part
                 if self._sig_ticks or self._tim_ticks:
                     self._want_sig = self._want_tim = True
                 requested = True

@@ -126,9 +126,7 @@ class FoxgloveServer:
     def __call__(self, k: int, recorder) -> None:
         if k % self.decimation:
             return
-        if self._t0_ns is None:
-            self._t0_ns = time.time_ns() - k * self._dt_ns
-        stamp = self._t0_ns + k * self._dt_ns
+        stamp = self._stamp(k)
         row = recorder.row
         try:
             self._signals.log(self._sig_format.pack(_CDR_LE, k, *[row[i] for i in self._sig_index]), log_time=stamp)
@@ -141,12 +139,16 @@ class FoxgloveServer:
             self.errors += 1
             self.last_error = f"{type(exc).__name__}: {exc}"
 
+    def _stamp(self, k: int) -> int:
+        """Wall-clock ns of tick ``k``: the first stamped tick's time plus k·T_s."""
+        if self._t0_ns is None:
+            self._t0_ns = time.time_ns() - k * self._dt_ns
+        return self._t0_ns + k * self._dt_ns
+
     def event(self, tick: int, kind: str, text: str, level: str, fields) -> None:
         """Publish one logged event on ``/events`` (a :meth:`hil.log.RunLog.add_event_listener`;
         any thread that logs one)."""
-        if self._t0_ns is None:
-            self._t0_ns = time.time_ns() - max(tick, 0) * self._dt_ns
-        stamp = self._t0_ns + max(tick, 0) * self._dt_ns
+        stamp = self._stamp(max(tick, 0))
         try:
             self._events.log(event_payload(tick, kind, text, level, fields, stamp), log_time=stamp)
             self.events_sent += 1

@@ -1,7 +1,7 @@
 """Timing benchmark: real-time runs' period error next to cyclictest's, same machine, same run.
 
 Closed-loop variants run a whole experiment in real time (the emulator spawned as a rigsim
-process, its samples pacing the loop, the law controlling the valve) for the given duration
+process, or in the loop's process, its samples pacing the loop, the law controlling the valve) for the given duration
 while ``cyclictest`` runs the same number of 1 ms periods beside it (``--sequential``: one
 after the other), and print: period error p50/p99/max of the run against cyclictest's latency,
 overruns per 10 000 ticks against cyclictest's wake-ups later than one period per 10 000, and
@@ -22,6 +22,9 @@ Closed-loop variants:
   dabsmc      configs/cylinder-dabsmc-sine.yaml, default timing      vs cyclictest (SCHED_OTHER)
   pid         configs/cylinder-pid-sine.yaml, default timing         vs cyclictest (SCHED_OTHER)
   dabsmc-rt   DAB-SMC with SCHED_FIFO 80 (rigsim's clock 81)         vs cyclictest -p 80 -m
+  dabsmc-inproc, pid-inproc  the same with the emulator in the loop's process (driver.endpoint
+              inproc://): its sample clock is the host's, one wake-up per tick  vs cyclictest (SCHED_OTHER)
+  dabsmc-inproc-rt  dabsmc-inproc with SCHED_FIFO 80                 vs cyclictest -p 80 -m
   dabsmc-pinned  DAB-SMC, loop pinned to the last CPU, rigsim to the others  vs cyclictest (not run unless named)
 
 Clock variants:
@@ -37,7 +40,8 @@ Fedora: ``sudo dnf install realtime-tests``). Without it the script prints the l
 
 Usage::
 
-    python bench/bench_timing.py                       # 10 s per variant: dabsmc, pid, dabsmc-rt
+    python bench/bench_timing.py                       # 10 s per variant: dabsmc, pid, dabsmc-rt,
+                                                       # dabsmc-inproc, pid-inproc, dabsmc-inproc-rt
     python bench/bench_timing.py --duration 30 --variants default,rt --body alloc
     python bench/bench_timing.py --json timing.json
 """
@@ -81,6 +85,12 @@ CLOSED_LOOP = {
     "pid": ("cylinder-pid-sine", {}, False),
     "dabsmc-rt": ("cylinder-dabsmc-sine", {"loop.timing.sched_fifo_priority": RT_PRIORITY, "loop.timing.mlockall": True},
                   True),
+    # the emulator in the loop's process, its sample clock on the host's clock: one wake-up per tick
+    "dabsmc-inproc": ("cylinder-dabsmc-sine", {"driver.endpoint": "inproc://"}, False),
+    "pid-inproc": ("cylinder-pid-sine", {"driver.endpoint": "inproc://"}, False),
+    "dabsmc-inproc-rt": ("cylinder-dabsmc-sine", {"driver.endpoint": "inproc://",
+                                                  "loop.timing.sched_fifo_priority": RT_PRIORITY,
+                                                  "loop.timing.mlockall": True}, True),
     # the loop on the last CPU it may use, the spawned emulator on the others (not run unless named)
     "dabsmc-pinned": ("cylinder-dabsmc-sine", {"loop.timing.cpu_affinity": [max(os.sched_getaffinity(0))]}, False),
 }
@@ -181,20 +191,25 @@ def print_closed_loop(res: dict) -> None:
           f"{t['clock']} clock; command to tick 0 {run['startup_s']} s")
     keys = ("p50", "p99", "max")
     pe = t["period_error_us"]
-    print(f"   {'µs':<28}" + "".join(f"{k:>10}" for k in keys) + f"{'late/10k':>10}")
+    # late/10k: the run's overruns (ticks that started more than a period late) and cyclictest's
+    # wake-ups later than a period; runs/10k: the runs of consecutive overruns, each begun by one
+    # late start (after a stall of D ms the loop runs the ~D queued ticks late, back to back,
+    # where cyclictest's next wake-up is on time again)
+    print(f"   {'µs':<28}" + "".join(f"{k:>10}" for k in keys) + f"{'late/10k':>10}{'runs/10k':>10}")
     print(f"   {'run period error':<28}" + "".join(f"{fmt(pe[k]):>10}" for k in keys)
-          + f"{1e4 * t['overruns'] / ticks:10.1f}")
+          + f"{1e4 * t['overruns'] / ticks:10.1f}{1e4 * t['overrun_runs'] / ticks:10.1f}")
     if "error" in ct:
         print(f"   cyclictest: {ct['error']}")
     else:
         lat = ct["latency_us"]
         late = ct["hist"].count_above(1_000_000)
         print(f"   {'cyclictest latency':<28}" + "".join(f"{fmt(lat[k]):>10}" for k in keys)
-              + f"{1e4 * late / ct['samples']:10.1f}")
+              + f"{1e4 * late / ct['samples']:10.1f}{1e4 * late / ct['samples']:10.1f}")
         res["ratio"] = {k: pe[k] / lat[k] if lat[k] > 0 else math.nan for k in keys}
         res["ratio"]["late"] = (t["overruns"] / ticks) / (late / ct["samples"]) if late else math.nan
+        res["ratio"]["runs"] = (t["overrun_runs"] / ticks) / (late / ct["samples"]) if late else math.nan
         print(f"   {'ratio run/cyclictest':<28}" + "".join(f"{res['ratio'][k]:10.3g}" for k in keys)
-              + f"{res['ratio']['late']:10.3g}")
+              + f"{res['ratio']['late']:10.3g}{res['ratio']['runs']:10.3g}")
     print("   tick budget (µs)        " + "".join(f"{k:>10}" for k in keys))
     for stage, q in t["stages_us"].items():
         if isinstance(q, dict):
@@ -264,7 +279,7 @@ def main(argv: list[str] | None = None) -> int:
                                  epilog="example: python bench/bench_timing.py --duration 10")
     ap.add_argument("--duration", type=float, default=10.0, help="seconds per variant (default 10)")
     ap.add_argument("--rate", type=float, default=1000.0, help="loop rate in Hz (default 1000)")
-    ap.add_argument("--variants", default="dabsmc,pid,dabsmc-rt",
+    ap.add_argument("--variants", default="dabsmc,pid,dabsmc-rt,dabsmc-inproc,pid-inproc,dabsmc-inproc-rt",
                     help=f"comma-separated, of {', '.join([*CLOSED_LOOP, *VARIANTS])}")
     ap.add_argument("--sequential", action="store_true",
                     help="run cyclictest first, then the loop (default: side by side)")

@@ -5,8 +5,10 @@ The ``endpoint`` says where the board is:
 - ``spawn://`` (the default): the driver starts its own ``rigsim serve`` process on a free
   loopback port and stops it when closed, so a user has nothing to start by hand;
 - ``tcp://host:port`` or ``ipc:///path``: a rigsim already running, on this machine or another;
-- ``inproc://``: the same :class:`rigsim.server.BoardService` inside this process (lockstep
-  only): no socket, the same code and the same bits, several times faster, for campaigns.
+- ``inproc://``: the same :class:`rigsim.server.BoardService` inside this process: no socket.
+  In lockstep the same code and the same bits, several times faster, for campaigns; in real
+  time its sample clock runs on this process's clock (:mod:`rigsim.inprocess`), so a tick has
+  one wake-up, the host's, as with a hardware-timed board.
 
 Whichever it is, the driver then configures the emulated rig (valve circuit, load, plant
 overrides) and the noise seed, so that a lockstep run is reproducible bit for bit. This module
@@ -16,6 +18,7 @@ is the one place of the runtime's import graph that reaches into rigsim.
 from __future__ import annotations
 
 import collections
+import dataclasses
 import os
 import re
 import select
@@ -352,22 +355,40 @@ def _decode(data: bytes, endpoint: str) -> dict:
 
 
 class _InprocTransport:
-    """The board service in this process: same request/reply maps, no socket."""
+    """The board service in this process: same request/reply maps, no socket. In real time also
+    its sample clock (``clock``), on this process's monotonic clock."""
 
-    def __init__(self, rig_path: str | Path, seed: int, friction_models: tuple[str, ...] = ()):
+    def __init__(self, rig_path: str | Path, seed: int, friction_models: tuple[str, ...] = (),
+                 mode: str = "lockstep"):
         # imported here: the plant and its compiled kernels are the in-process emulator's alone, and
         # importing them costs a spawn:// run half a second of start-up before it can start rigsim
+        from rigsim.board import NonFiniteOutput, UnknownChannel
+        from rigsim.inprocess import InProcessSampleClock
         from rigsim.server import BoardService
 
         self.endpoint = f"inproc:// ({rig_path})"
-        self.service = BoardService(rig_path, load_rig(rig_path), seed=seed, mode="lockstep",
+        self.service = BoardService(rig_path, load_rig(rig_path), seed=seed, mode=mode,
                                     friction_models=friction_models)
         self.service.board.warm_up()  # the plant's kernels compiled or loaded now, not in tick 0
+        self.clock = InProcessSampleClock(self.service) if mode == "realtime" else None
+        self._refused = (NonFiniteOutput, UnknownChannel)
+
+    def write(self, tick: int, outputs: Mapping[str, float], stats) -> None:
+        """Real time: the outputs answering sample ``tick``, to the board's sample clock."""
+        try:
+            self.clock.write(tick, outputs)
+        except self._refused as exc:
+            stats.errors += 1
+            if not isinstance(exc, self._refused[0]):  # a non-finite volt: put safe, as over a socket
+                raise ProtocolError(f"no output channel {str(exc.args[0])[:100]!r}; outputs: "
+                                    f"{', '.join(self.service.board.outputs())}", endpoint=self.endpoint) from None
 
     def request(self, msg: Mapping, stats) -> dict:
         return self.service.handle(msg)
 
     def close(self) -> None:
+        if self.clock is not None:
+            self.clock.stop()
         self.service.board.safe()
 
 
@@ -408,8 +429,6 @@ class EmulatorDriver(Driver):
         self.cpus = tuple(cpus) if cpus else None
         self.where = "inproc" if endpoint.startswith("inproc://") else (
             "spawn" if endpoint.startswith("spawn://") else "server")
-        if self.where == "inproc" and mode != "lockstep":
-            raise ValueError("the in-process emulator (inproc://) runs in lockstep only")
         self.rig = Path(rig)
         self.overrides = {k: v for k, v in (overrides or {}).items() if v is not None}
         self.mode = mode
@@ -468,7 +487,7 @@ class EmulatorDriver(Driver):
 
     def open(self) -> Inventory:
         if self.where == "inproc":
-            self._t = _InprocTransport(self.rig, self.seed, _user_friction(self.overrides))
+            self._t = _InprocTransport(self.rig, self.seed, _user_friction(self.overrides), self.mode)
             self.endpoint = self._t.endpoint
         else:
             if self.where == "spawn":
@@ -501,7 +520,9 @@ class EmulatorDriver(Driver):
         return self._inventory
 
     def start(self) -> None:
-        if self.mode == "realtime":
+        if self.mode == "realtime" and self.where == "inproc":
+            self.first_sample_ns = self._t.clock.start()
+        elif self.mode == "realtime":
             self.first_sample_ns = None
             token = getattr(self._t, "dgram_token", None)
             reply = self._call("start", stream=True, **({"datagram": token} if token else {}))
@@ -511,6 +532,8 @@ class EmulatorDriver(Driver):
                 self.first_sample_ns = t0 + tick * period
 
     def next_sample(self, timeout_s: float, *, newest: bool = False) -> InputSample:
+        if self.where == "inproc":
+            return self._take_inproc(self._t.clock.next_sample())
         got = self._t.receive_sample(timeout_s, self.link)
         while newest and got is not None and self._t.pending():
             later = self._t.receive_sample(0.0, self.link)
@@ -538,7 +561,20 @@ class EmulatorDriver(Driver):
         self._last_reply = msg
         self._sample = sample
 
+    def _take_inproc(self, got: tuple[int, InputSample]) -> InputSample:
+        """An in-process sample (instant, sample) as the host's: stamped, the truth if asked for."""
+        instant, sample = got
+        self.link.replies += 1
+        if sample.tick > self._tick + 1:
+            self.link.dropped += sample.tick - self._tick - 1
+        self._tick = sample.tick
+        self._sample = dataclasses.replace(sample, sampled_ns=instant,
+                                           truth=sample.truth if self.want_truth else None)
+        return self._sample
+
     def pending(self) -> bool:
+        if self.where == "inproc":
+            return self.mode == "realtime" and self._t is not None and self._t.clock.pending()
         return self.mode == "realtime" and self._t is not None and self._t.pending()
 
     def read(self) -> InputSample:
@@ -549,6 +585,12 @@ class EmulatorDriver(Driver):
     def poll_latest(self) -> InputSample:
         """Real time, paced by the runtime's clock: the newest sample that has arrived (the
         previous one again, counted in ``stale``, if none has since the last call)."""
+        if self.where == "inproc":
+            got = self._t.clock.newest()
+            if got is None:
+                self.stale += 1
+                return self._sample
+            return self._take_inproc(got)
         if self._t.pending():
             self.next_sample(0.0, newest=True)
         else:
@@ -560,6 +602,9 @@ class EmulatorDriver(Driver):
             reply = self._call("step", tick=self._tick, outputs=dict(outputs))
             self._sample = sample_from_wire(reply["sample"])
             self._tick = self._sample.tick
+        elif self.where == "inproc":
+            self.link.requests += 1
+            self._t.write(self._tick, outputs, self.link)
         else:
             self.link.requests += 1
             outputs = outputs if type(outputs) is dict else dict(outputs)
@@ -578,7 +623,8 @@ class EmulatorDriver(Driver):
         d = super().stats()
         if self.mode == "realtime":
             d["stale"] = self.stale
-            d["stream"] = "datagram" if getattr(self._t, "dgram", None) is not None else "zeromq"
+            d["stream"] = ("in-process" if self.where == "inproc" else
+                           "datagram" if getattr(self._t, "dgram", None) is not None else "zeromq")
             note = getattr(self._t, "dgram_note", None)
             if note:
                 d["stream_note"] = note

@@ -232,6 +232,8 @@ def test_stop_ignores_overruns_that_are_not_consecutive():
     run_script(clock, ft, 30, {5: 3_500 * US, 15: 3_500 * US, 25: 3_500 * US})
     assert clock.stats.overruns == 6
     assert clock.stats.max_consecutive_overruns == 2
+    # three stalls: three runs of late ticks, the unit cyclictest counts late wake-ups in
+    assert clock.stats.overrun_runs == 3 and clock.summary()["overrun_runs"] == 3
 
 
 def test_compute_overrun_counted_separately():

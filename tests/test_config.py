@@ -92,9 +92,6 @@ def test_a_bad_endpoint_names_the_key_and_the_allowed_forms(endpoint):
     assert "driver.endpoint" in msg and "inproc://" in msg and "pyserial URL" in msg and repr(endpoint) in msg
 
 
-def test_the_in_process_emulator_refuses_real_time():
-    msg = err(base(), "driver.endpoint=inproc://", "driver.mode=realtime")
-    assert "driver.endpoint" in msg and "lockstep only" in msg
 
 
 @pytest.mark.parametrize("endpoint, kind, driver", [

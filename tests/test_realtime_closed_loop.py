@@ -1,5 +1,5 @@
-"""Feedback laws controlling in real time, against rigsim over its socket and against the virtual
-board on a pty: each run completes and tracks as well as the same config in lockstep (RMSE within
+"""Feedback laws controlling in real time, against rigsim over its socket, with the emulator in the
+loop's process, and against the virtual board on a pty: each run completes and tracks as well as the same config in lockstep (RMSE within
 1.5× + 0.3 mm). And with a CPU hog on one core a run ends cleanly either way: completed, or
 stopped by the overrun policy with exit 4 and a complete log, never by a position limit.
 
@@ -74,6 +74,15 @@ def test_real_time_over_the_socket_tracks_like_lockstep(name, lockstep_rmse, tmp
     check_run(r, s, lockstep_rmse[name])
     assert s["link"]["timeouts"] == 0
     assert s["link"]["stream"] == "datagram"  # a spawned emulator streams by datagram (ZeroMQ for requests)
+
+
+@pytest.mark.parametrize("name", ["cylinder-pid-sine", "cylinder-dabsmc-sine"])
+def test_real_time_with_the_emulator_in_process_tracks_like_lockstep(name, lockstep_rmse, tmp_path):
+    r, s = hil_run(name, "--mode", "realtime", "--endpoint", "inproc://", *FIFO, "--out", str(tmp_path / "rt"))
+    check_run(r, s, lockstep_rmse[name])
+    assert s["link"]["stream"] == "in-process" and s["link"]["dropped"] == 0
+    # the board's clock is this process's: each tick's sample was taken on its instant
+    assert s["timing"]["ticks"] == int(float(DURATION) * 1000) and s["timing"]["lost_samples"] == 0
 
 
 @pytest.mark.parametrize("name", ["cylinder-pid-sine", "cylinder-dabsmc-sine"])

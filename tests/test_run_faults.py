@@ -194,6 +194,27 @@ def test_interrupt_and_terminate(tmp_path, sig, name):
         assert_board_safe(server.endpoint)
 
 
+def test_interrupting_a_real_time_run_with_the_emulator_in_process(tmp_path):
+    """SIGTERM mid-run: the loop ends at a tick boundary with exit 130, the in-process board is
+    made safe and gives its account (the summary's link section), the log holds every tick run."""
+    cfg = write_cfg(tmp_path, loop__duration_s=60.0, driver__mode="realtime", driver__endpoint="inproc://",
+                    loop__timing__overrun_policy="count")
+    run = tmp_path / "run"
+    p = spawn_hil("run", cfg, "--out", run, "-q")
+    deadline = time.time() + 60
+    while not (run / LOG_FILENAME).exists() and time.time() < deadline:
+        time.sleep(0.1)
+    time.sleep(1.0)
+    p.send_signal(signal.SIGTERM)
+    out, err = p.communicate(timeout=60)
+    assert p.returncode == 130, err
+    s = summary(run)
+    assert s["exit_reason"] == "interrupted (SIGTERM)" and s["timing"]["clock"] == "board"
+    assert 0 < s["ticks"] < 60_000 and s["link"]["stream"] == "in-process"
+    assert s["link"]["board_late_writes"] is not None  # the board answered after the stop
+    assert_log_intact(run, s)
+
+
 def test_bad_config_exit_2_names_the_key(tmp_path):
     cfg = write_cfg(tmp_path, controller={"kind": "pid", "gains": {"kp": "high"}})
     r = hil("run", cfg, "--out", tmp_path / "run")

@@ -235,7 +235,7 @@ class LoopSection(Strict):
 SERIAL_URL_SCHEMES = ("socket", "rfc2217", "loop", "spy", "alt", "hwgrep", "cp2110")
 #: what ``driver.endpoint`` may be, for error messages
 ENDPOINT_FORMS = ("spawn:// (start a rigsim process for the run, the default)",
-                  "inproc:// (the emulator inside this process, lockstep only)",
+                  "inproc:// (the emulator inside this process)",
                   "tcp://HOST:PORT or ipc://PATH (a running 'rigsim serve')",
                   "a serial device (/dev/ttyACM0, COM3) or a pyserial URL "
                   "(" + ", ".join(f"{s}://" for s in SERIAL_URL_SCHEMES) + ")")

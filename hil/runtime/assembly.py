@@ -120,9 +120,6 @@ def check_config(cfg: ExperimentConfig, source: str | None = None, *, base_dir: 
         if abs(rig.board.rate_hz - cfg.loop.rate_hz) > 1e-9 * cfg.loop.rate_hz:
             raise ConfigError(f"must equal the board's sample rate {rig.board.rate_hz:g} Hz "
                               f"(rig file {cfg.rig_path()}), got {cfg.loop.rate_hz:g}", path="loop.rate_hz")
-        if cfg.driver.kind == "inproc" and cfg.driver.mode != "lockstep":
-            raise ConfigError("the in-process emulator (inproc://) runs in lockstep only; use spawn:// "
-                              "or a running rigsim for real time", path="driver.endpoint")
         check_monitor_config(cfg)
         check_feasible(parts)
     except ConfigError as exc:

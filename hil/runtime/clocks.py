@@ -185,6 +185,7 @@ class Clock(abc.ABC):
             return False
         if s.consecutive_overruns == 0:
             self._late_run_start = k
+            s.overrun_runs += 1
         s.overruns += 1
         s.consecutive_overruns += 1
         s.max_consecutive_overruns = max(s.max_consecutive_overruns, s.consecutive_overruns)
@@ -253,6 +254,7 @@ class Clock(abc.ABC):
             "skipped": s.skipped,
             "overruns": s.overruns,
             "max_consecutive_overruns": s.max_consecutive_overruns,
+            "overrun_runs": s.overrun_runs,
             "compute_overruns": s.compute_overruns,
             "worst_late_us": None,
             "worst_late_tick": None,
@@ -409,7 +411,7 @@ class LockstepClock(Clock):
 
     def summary(self) -> dict:
         out = super().summary()
-        out.update(overruns=None, max_consecutive_overruns=None, compute_overruns=None)
+        out.update(overruns=None, max_consecutive_overruns=None, overrun_runs=None, compute_overruns=None)
         return out
 
     def wait(self, limit: int | None = None) -> int:

@@ -117,6 +117,9 @@ class LoopStats:
     overruns: int = 0  #: late starts beyond the threshold (under 'skip': detections)
     consecutive_overruns: int = 0  #: current run of overruns
     max_consecutive_overruns: int = 0
+    #: runs of consecutive overruns: each starts with one late start; its other ticks are the
+    #: samples that queued meanwhile, run back to back (cyclictest's unit: one late wake-up)
+    overrun_runs: int = 0
     compute_overruns: int = 0  #: ticks whose compute time exceeded the period
     worst_late_ns: int = 0  #: the latest start seen, including starts that 'skip' dropped
     worst_late_tick: int = -1  #: the tick index of that start

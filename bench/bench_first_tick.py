@@ -1,7 +1,7 @@
 """First-tick benchmark: what tick 0 costs against the median tick, run after run.
 
-Runs ``--runs`` short real-time runs of a config (the emulator spawned, board pacing, overrun
-policy ``count``) and prints, per run, the host's work in tick 0 (``timing.stages_us.
+Runs ``--runs`` short real-time runs of a config (the emulator spawned, or in process with
+``--endpoint inproc://``; board pacing, overrun policy ``count``) and prints, per run, the host's work in tick 0 (``timing.stages_us.
 first_tick_work``), the median tick's, their ratio, tick 0's slowest stage, and how late tick 0
 and the median tick started after their samples' instants (the log's ``period_error_us``). With
 ``--without-rehearsal`` the rehearsal the runtime does right after the start exchange is skipped
@@ -12,6 +12,8 @@ Usage::
     python bench/bench_first_tick.py                                  # 12 runs of 1 s, DAB-SMC
     python bench/bench_first_tick.py --runs 8 --without-rehearsal
     python bench/bench_first_tick.py --config configs/cylinder-pid-sine.yaml
+    python bench/bench_first_tick.py --endpoint inproc://       # the emulator in process
+    python bench/bench_first_tick.py --set loop.timing.sched_fifo_priority=50
 """
 
 from __future__ import annotations
@@ -31,6 +33,10 @@ def main() -> None:
     ap.add_argument("--config", default=str(ROOT / "configs" / "cylinder-dabsmc-sine.yaml"))
     ap.add_argument("--runs", type=int, default=12)
     ap.add_argument("--duration", type=float, default=1.0, help="seconds per run (default 1)")
+    ap.add_argument("--endpoint", default=None,
+                    help="driver.endpoint (default: the config's, spawn://); inproc:// for the emulator in process")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="more config overrides, as hil run --set (e.g. loop.timing.sched_fifo_priority=50)")
     ap.add_argument("--without-rehearsal", action="store_true",
                     help="skip the rehearsal right after the start exchange")
     args = ap.parse_args()
@@ -60,7 +66,8 @@ def main() -> None:
 
     stages = timing_stats.STAGES
     ratios = []
-    print(f"# {Path(args.config).name}, {args.runs} runs of {args.duration:g} s, "
+    print(f"# {Path(args.config).name}, {args.runs} runs of {args.duration:g} s"
+          f"{', endpoint ' + args.endpoint if args.endpoint else ''}{''.join(', ' + s for s in args.set)}, "
           f"{'without' if args.without_rehearsal else 'with'} the rehearsal after start; µs")
     print("| run | tick 0 | median tick | ratio | tick 0's slowest stage | tick 0 late | median late |")
     print("| ---: | ---: | ---: | ---: | --- | ---: | ---: |")
@@ -68,7 +75,8 @@ def main() -> None:
         first_stamps.clear()
         with tempfile.TemporaryDirectory() as tmp:
             r = api.run(args.config, Path(tmp) / "run", mode="realtime", duration_s=args.duration,
-                        set=["loop.timing.overrun_policy=count"])
+                        set=["loop.timing.overrun_policy=count", *args.set],
+                        **({"endpoint": args.endpoint} if args.endpoint else {}))
             late0 = read_log(Path(tmp) / "run").timing["period_error_us"][0]
         st = r.summary["timing"]["stages_us"]
         ratio = st["first_tick_work"] / st["work"]["p50"]

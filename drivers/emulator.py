@@ -549,7 +549,9 @@ class EmulatorDriver(Driver):
     def _take(self, msg: dict, arrival_ns: int) -> None:
         try:
             wire = msg["sample"]
-            sample = sample_from_wire(wire, sampled_ns=self._clock.host_ns(int(wire["mono_ns"]), arrival_ns))
+            sent = msg.get("sent_ns")  # on the same host, the board's send stamp is a host time
+            sample = sample_from_wire(wire, sampled_ns=self._clock.host_ns(int(wire["mono_ns"]), arrival_ns),
+                                      sent_ns=sent if type(sent) is int and self._clock.same_clock else None)
         except (KeyError, TypeError, ValueError) as exc:
             self.link.errors += 1
             raise ProtocolError(f"malformed sample: {exc}", endpoint=self.endpoint,

@@ -18,7 +18,9 @@ contract of :mod:`drivers.base` to the letter:
 - **Board pacing** (``board_paced=True``): ``start`` starts the fake board's sample clock; then
   ``next_sample`` hands out the samples in order, waiting (``sleep``) until sample k is due at
   ``t0 + k·period`` and stamping it so (``now_ns`` and ``sleep`` are injectable, so a test can
-  script a slow host); the ticks in ``lose`` never arrive (gaps in the stream).
+  script a slow host); the ticks in ``lose`` never arrive (gaps in the stream). With
+  ``send_late`` ({tick: ns}) the board stamps when it sends each sample (``sent_ns``, as rigsim
+  does) and sends those ticks' samples that late: a board held up.
 
 :meth:`FakeDriver.for_rig` builds the inventory and the samples from a rig file and a motion
 ``motion(t) -> (position, p1, p2)`` in SI, through the rig's transducer calibration and encoder.
@@ -52,12 +54,14 @@ class FakeDriver(Driver):
 
     def __init__(self, inventory: Inventory, script: Script | Sequence[InputSample], *,
                  link_lost_at: int | None = None, endpoint: str = "fake://", board_paced: bool = False,
-                 lose: Sequence[int] = (), now_ns: Callable[[], int] = time.monotonic_ns,
+                 lose: Sequence[int] = (), send_late: Mapping[int, int] | None = None,
+                 now_ns: Callable[[], int] = time.monotonic_ns,
                  sleep: Callable[[float], None] = time.sleep) -> None:
         super().__init__()
         self.endpoint = endpoint
         self.board_paced = board_paced
         self.lose = set(lose)
+        self.send_late = dict(send_late) if send_late is not None else None
         self._now = now_ns
         self._sleep = sleep
         self._t0_ns: int | None = None
@@ -122,7 +126,8 @@ class FakeDriver(Driver):
         tick = self.tick
         while tick in self.lose:
             tick += 1
-        return self._t0_ns + tick * round(1e9 / self._given.rate_hz) <= self._now()
+        late = self.send_late.get(tick, 0) if self.send_late is not None else 0
+        return self._t0_ns + tick * round(1e9 / self._given.rate_hz) + late <= self._now()
 
     def next_sample(self, timeout_s: float, *, newest: bool = False) -> InputSample:
         """Board pacing: the next sample of the stream (tick ``self.tick``, or later past the lost
@@ -135,11 +140,12 @@ class FakeDriver(Driver):
         while self.tick in self.lose:
             self.tick += 1
         due = self._t0_ns + self.tick * round(1e9 / self._given.rate_hz)
+        sent = None if self.send_late is None else due + self.send_late.get(self.tick, 0)
         now = self._now()
-        if due > now:
-            self._sleep((due - now) / 1e9)
+        if (sent or due) > now:
+            self._sleep(((sent or due) - now) / 1e9)
         s = self._script(self.tick, self.outputs)
-        self._sample = dataclasses.replace(s, sampled_ns=due)
+        self._sample = dataclasses.replace(s, sampled_ns=due, sent_ns=sent)
         self.link.replies += 1
         return self._sample
 

@@ -63,11 +63,12 @@ from hil.wire.rigsim_protocol import (
     ERR_WRONG_MODE,
     OPS,
     PROTOCOL_VERSION,
-    SAMPLE_OP,
     boot_id,
     error_reply,
     pack,
+    sample_push,
     sample_to_wire,
+    stamp_sent,
     unpack,
 )
 from rigsim.board import NonFiniteOutput, UnknownChannel, VirtualBoard
@@ -211,10 +212,11 @@ class BoardService:
 
     def sample_message(self) -> bytes:
         """The pushed message carrying the latest sample (real time), stamped with the server's
-        monotonic instant of its sample time (``mono_ns``)."""
+        monotonic instant of its sample time (``mono_ns``); :meth:`_Router.push_sample` stamps
+        when it is sent (``sent_ns``)."""
         wire = sample_to_wire(self.board.latest, truth=self.truth)
         wire["mono_ns"] = self.epoch_ns + self.board.tick * self.period_ns
-        return pack({"v": PROTOCOL_VERSION, "op": SAMPLE_OP, "sample": wire})
+        return sample_push(wire)
 
     def handle(self, msg: Mapping[str, Any]) -> dict | None:
         self.requests += 1
@@ -586,12 +588,12 @@ class _Router:
         if self.stream_peer is None:
             return
         peer = self.service.stream_datagram
+        data = stamp_sent(message or self.service.sample_message(), time.monotonic_ns())
         try:
             if peer is not None:
-                self.dgram.sendto(message or self.service.sample_message(), peer)
+                self.dgram.sendto(data, peer)
             else:
-                self.sock.send_multipart([self.stream_peer, b"", message or self.service.sample_message()],
-                                         zmq.NOBLOCK)
+                self.sock.send_multipart([self.stream_peer, b"", data], zmq.NOBLOCK)
             self.samples_sent += 1
         except (zmq.Again, BlockingIOError):  # the client is not reading: it sees the gap in the numbers
             self.samples_dropped += 1

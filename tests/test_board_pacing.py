@@ -74,6 +74,26 @@ def test_ticks_start_when_the_samples_arrive_and_lateness_is_from_the_sample_ins
     assert s["period_error_us"]["max"] == 300.0 and s["worst_late_tick"] == 7
 
 
+def test_a_run_of_overruns_is_told_the_boards_doing_when_the_board_sent_its_sample_late():
+    ft = FakeTime()
+    drv = board(ft, send_late={10: 1_500 * US, 30: 200 * US})
+    c = clock(ft, drv, overrun_policy="count")
+    for k in c.ticks(50):
+        ft.work(2_600 * US if k in (20, 29) else 100 * US)  # the host's ticks 20 and 29 run long
+        drv.write({"valve1/command_v": 5.0})
+    s = c.summary()
+    # tick 10 starts 1.5 ms late, all of it the board's (it sent sample 10 that late); ticks 21
+    # and 30 start 1.6 ms late after the long ticks before them: the host's, though the board
+    # sent sample 30 0.2 ms late. Each next tick is 0.6-0.7 ms late: not an overrun
+    assert (s["overruns"], s["overrun_runs"], s["overrun_runs_board"]) == (3, 3, 1)
+    assert s["board_send_us"]["max"] == 1500.0 and s["board_send_us"]["p50"] == 0.0
+    other = board(ft)
+    plain = clock(ft, other)  # a board that does not stamp its sends: nothing to tell
+    for k in plain.ticks(3):
+        other.write({"valve1/command_v": 5.0})
+    assert plain.summary()["board_send_us"] is None and plain.summary()["overrun_runs_board"] is None
+
+
 def test_a_lost_sample_skips_its_tick_and_the_budget_ends_the_run_as_a_link_failure():
     ft = FakeTime()
     drv = board(ft, lose=[3, 4, 9])

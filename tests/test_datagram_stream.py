@@ -7,12 +7,15 @@ from __future__ import annotations
 
 import math
 import socket
+import time
 
 import pytest
 import zmq
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from drivers.emulator import EmulatorDriver, spawn_rigsim
-from hil.wire.rigsim_protocol import PROTOCOL_VERSION, pack, request, unpack
+from hil.wire.rigsim_protocol import PROTOCOL_VERSION, pack, request, sample_push, stamp_sent, unpack
 from tests.conftest import RIGS
 
 CYL = RIGS / "cylinder.yaml"
@@ -58,9 +61,12 @@ def test_the_driver_streams_over_the_datagram_socket_and_controls_the_plant(rigs
         driver.start()
         x0 = driver.next_sample(2.0)
         ticks = [x0.tick]
+        sends = [(x0.sampled_ns, x0.sent_ns, time.monotonic_ns())]
         for _ in range(400):  # 0.4 s with the valve open towards extension (+2 V on the 5 V neutral)
             driver.write({OUT: 7.0})
-            ticks.append(driver.next_sample(2.0).tick)
+            s = driver.next_sample(2.0)
+            ticks.append(s.tick)
+            sends.append((s.sampled_ns, s.sent_ns, time.monotonic_ns()))
         moved = driver.read().truth["x"] - x0.truth["x"]
         driver.safe()
         stats = driver.stats()
@@ -70,6 +76,9 @@ def test_the_driver_streams_over_the_datagram_socket_and_controls_the_plant(rigs
     assert ticks == list(range(ticks[0], ticks[0] + 401))  # every sample, in order
     assert stats["dropped"] == 0 and stats["errors"] == 0
     assert moved > 0.005  # the writes reached the valve: the piston extended by more than 5 mm
+    # each sample says when the board sent it: on or after its instant (the sample clock spins to
+    # it), before it was taken here; so a tick's lateness splits into the board's and the rest
+    assert all(type(sent) is int and sampled <= sent <= got for sampled, sent, got in sends)
 
 
 def test_strangers_on_the_datagram_socket_get_nothing_and_change_nothing(rigsim_rt):
@@ -164,3 +173,18 @@ def test_an_offer_that_cannot_be_reached_leaves_the_stream_on_zeromq(rigsim_rt):
         driver.close()
     assert stats["stream"] == "zeromq" and "no-such-socket" in stats["stream_note"]
     assert ticks == list(range(ticks[0], ticks[0] + 50))
+
+
+@settings(max_examples=50, deadline=None)
+@given(sent=st.integers(0, 2**64 - 1), tick=st.integers(0, 2**40), truth=st.booleans())
+def test_the_send_stamp_is_written_in_place_and_reads_back(sent, tick, truth):
+    """The pushed sample's ``sent_ns`` is its last field, a uint64 the server overwrites when it
+    sends the message: the stamped message decodes to the same sample with that stamp."""
+    wire = {"tick": tick, "t": tick * 1e-3, "analog": {"p1": 1.25}, "enc": {"enc": [3, 1e-4, 2e-3, 1]},
+            "mono_ns": 5 + tick}
+    if truth:
+        wire["truth"] = {"x": 0.1}
+    data = sample_push(wire)
+    msg = unpack(stamp_sent(data, sent))
+    assert msg["sent_ns"] == sent and msg["sample"] == wire and msg["op"] == "sample"
+    assert len(stamp_sent(data, sent)) == len(data)

@@ -111,6 +111,8 @@ class Clock(abc.ABC):
         self._end_ns: int | None = None
         self._late: list[int] = []  # period errors not binned yet (ns)
         self._compute: list[int] = []  # compute times not binned yet (ns)
+        self._board_send: list[int] = []  # board pacing: the board's send lateness, not binned yet (ns)
+        self._board_part: int | None = None  # the current tick's board send lateness, when known (ns)
         self._late_run_start = -1  # first tick of the current run of overruns
         self.arrival_ns = 0  # board pacing: when the current tick's sample arrived (0: not known)
         #: more statistics to bin in the slack before a tick (the loop's stage times)
@@ -159,6 +161,9 @@ class Clock(abc.ABC):
         if self._late:
             self.stats.period_error.add_many(np.array(self._late, dtype=np.int64))
             self._late.clear()
+        if self._board_send:
+            self.stats.board_send.add_many(np.array(self._board_send, dtype=np.int64))
+            self._board_send.clear()
         if self.also_fold is not None:
             self.also_fold()
 
@@ -186,6 +191,8 @@ class Clock(abc.ABC):
         if s.consecutive_overruns == 0:
             self._late_run_start = k
             s.overrun_runs += 1
+            if self._board_part is not None and 2 * self._board_part > late:
+                s.overrun_runs_board += 1
         s.overruns += 1
         s.consecutive_overruns += 1
         s.max_consecutive_overruns = max(s.max_consecutive_overruns, s.consecutive_overruns)
@@ -307,6 +314,7 @@ class BoardPacedClock(Clock):
         sample = self.driver.next_sample(self.timeout_s)
         self.arrival_ns = now = self._now()
         late = now - sample.sampled_ns if sample.sampled_ns is not None else 0
+        self._book_send(sample)
         lost = sample.tick - self.next_tick  # samples that never arrived
         if lost > 0:
             self.lost += lost
@@ -319,6 +327,7 @@ class BoardPacedClock(Clock):
             sample = self.driver.next_sample(0.0, newest=True)  # the queued ones are skipped
             now = self._now()
             late = now - sample.sampled_ns if sample.sampled_ns is not None else 0
+            self._book_send(sample)
         k = sample.tick
         self.stats.skipped += max(k - self.next_tick, 0)
         if limit is not None and k >= limit:
@@ -328,9 +337,21 @@ class BoardPacedClock(Clock):
         self._started(k, late, now)
         return k
 
+    def _book_send(self, sample) -> None:
+        """Note how late the board sent ``sample`` (when it says), for the summary and for telling
+        whose lateness a run of overruns began with."""
+        if sample.sent_ns is not None and sample.sampled_ns is not None:
+            self._board_part = sample.sent_ns - sample.sampled_ns
+            self._board_send.append(self._board_part)
+        else:
+            self._board_part = None
+
     def summary(self) -> dict:
         out = super().summary()
-        out.update(self._lateness_summary(), lost_samples=self.lost)
+        known = self.stats.board_send.n > 0 or bool(self._board_send)
+        out.update(self._lateness_summary(), lost_samples=self.lost,
+                   board_send_us=self.stats.board_send.summary_us() if known else None,
+                   overrun_runs_board=self.stats.overrun_runs_board if known else None)
         return out
 
 

@@ -120,11 +120,16 @@ class LoopStats:
     #: runs of consecutive overruns: each starts with one late start; its other ticks are the
     #: samples that queued meanwhile, run back to back (cyclictest's unit: one late wake-up)
     overrun_runs: int = 0
+    #: board pacing, when the board stamps when it sent each sample: the runs of overruns whose
+    #: first late tick was more than half the board's doing (it sent the sample late)
+    overrun_runs_board: int = 0
     compute_overruns: int = 0  #: ticks whose compute time exceeded the period
     worst_late_ns: int = 0  #: the latest start seen, including starts that 'skip' dropped
     worst_late_tick: int = -1  #: the tick index of that start
     period_error: DurationHistogram = field(default_factory=DurationHistogram)
     compute: DurationHistogram = field(default_factory=DurationHistogram)
+    #: board pacing: from a sample's instant to the board sending it (rigsim stamps it)
+    board_send: DurationHistogram = field(default_factory=DurationHistogram)
 
 #: the stages of a tick, in order (the loop stamps the clock between them). ``receive`` is the
 #: time from the board's sample arriving to the tick starting (board pacing: decoding and the

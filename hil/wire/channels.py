@@ -156,6 +156,11 @@ class InputSample:
                   (ns), when the driver knows it (an emulator on the same machine, or a board whose
                   clock the driver maps onto the host's); None otherwise. Lateness is measured
                   from it.
+    sent_ns:      real time: when the board sent the sample, on the host's monotonic clock, when
+                  the driver knows it (rigsim on the same machine stamps each pushed sample);
+                  ``sent_ns − sampled_ns`` is the board's own lateness, the rest of the tick's
+                  the transport's and the host's. None otherwise (a hardware board sends on its
+                  instant).
     """
 
     tick: int
@@ -164,3 +169,4 @@ class InputSample:
     encoders: Mapping[str, EncoderSample]
     truth: Mapping[str, float] | None = None
     sampled_ns: int | None = None
+    sent_ns: int | None = None

@@ -32,6 +32,8 @@ __all__ = [
     "error_reply",
     "sample_to_wire",
     "sample_from_wire",
+    "sample_push",
+    "stamp_sent",
     "boot_id",
     "describe",
 ]
@@ -53,6 +55,25 @@ ERR_WRONG_MODE = "wrong_mode"  # e.g. step in real-time mode, start in lockstep
 ERR_UNKNOWN_CHANNEL = "unknown_channel"
 ERR_CONFIG = "config"  # configure with an invalid rig override
 ERR_INTERNAL = "internal"  # the server caught an unexpected exception; it keeps serving
+
+
+#: a pushed sample's ``sent_ns`` until it is sent: the largest uint64, so that msgpack packs the
+#: field (the message's last) in 9 bytes, 0xcf and 8 of value, and the sender can stamp the
+#: instant it sends the message in place, without packing the message again
+SENT_PLACEHOLDER = 2**64 - 1
+
+
+def sample_push(wire: Mapping[str, Any]) -> bytes:
+    """The pushed message of one sample (``wire``: :func:`sample_to_wire`'s map), its ``sent_ns``
+    still to be stamped (:func:`stamp_sent`)."""
+    data = pack({"v": PROTOCOL_VERSION, "op": SAMPLE_OP, "sample": wire, "sent_ns": SENT_PLACEHOLDER})
+    assert data[-9] == 0xCF, "sent_ns must be the last field, a uint64"
+    return data
+
+
+def stamp_sent(message: bytes, sent_ns: int) -> bytes:
+    """A :func:`sample_push` message with ``sent_ns`` (monotonic ns, the sender's clock) set."""
+    return message[:-8] + sent_ns.to_bytes(8, "big")
 
 
 def request(op: str, **fields: Any) -> dict:
@@ -78,9 +99,10 @@ def sample_to_wire(s: InputSample, truth: bool = False) -> dict:
     return d
 
 
-def sample_from_wire(d: Mapping, sampled_ns: int | None = None) -> InputSample:
-    """Inverse of :func:`sample_to_wire` (``sampled_ns``: the sample instant on the host's clock,
-    when the caller knows it); raises KeyError, TypeError or ValueError on a bad map."""
+def sample_from_wire(d: Mapping, sampled_ns: int | None = None, sent_ns: int | None = None) -> InputSample:
+    """Inverse of :func:`sample_to_wire` (``sampled_ns``, ``sent_ns``: the sample instant and when
+    the board sent it, on the host's clock, when the caller knows them); raises KeyError,
+    TypeError or ValueError on a bad map."""
     enc = {}
     for name, e in d["enc"].items():
         counts, since, interval, direction = e
@@ -93,6 +115,7 @@ def sample_from_wire(d: Mapping, sampled_ns: int | None = None) -> InputSample:
         encoders=enc,
         truth={str(k): float(v) for k, v in truth.items()} if truth is not None else None,
         sampled_ns=sampled_ns,
+        sent_ns=sent_ns,
     )
 
 

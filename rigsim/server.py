@@ -159,6 +159,8 @@ class BoardService:
         self.datagram_token: str | None = None
         self.datagram_peer = None
         self.stream_datagram = None
+        #: real time: the serve loop holds the garbage collector off while the sample clock runs
+        self.collector_held = False
 
     def hold_clock(self) -> None:
         """Real time: stop the sample clock (after a reset or configure: the plant waits for `start`)."""
@@ -408,6 +410,7 @@ class BoardService:
             "late_writes": self.late_writes,
             "running": self.running,
             "nonfinite_writes": b.nonfinite_writes,
+            "collector_held": self.collector_held,
             # the truth's parameter vector (hil.models.params layout): what the plant integrates
             "plant_vec": [float(v) for v in b.plant.params.vec],
         }
@@ -651,8 +654,12 @@ def _serve_realtime(server: _Router, stop: _StopFlag, poll_ms: int) -> None:
     service = server.service
     period = service.period_ns
     now_ns = time.monotonic_ns
-    with CollectorHold():  # the board's clock must not wait for a collection of tens of ms
-        _sample_clock(server, stop, poll_ms, period, now_ns)
+    collector = CollectorHold()  # the board's clock must not wait for a collection of tens of ms
+    try:
+        _sample_clock(server, stop, poll_ms, period, now_ns, collector)
+    finally:
+        collector.release()
+        service.collector_held = False
 
 
 def _until_instant(server: _Router, due: int, now_ns) -> None:
@@ -664,12 +671,18 @@ def _until_instant(server: _Router, due: int, now_ns) -> None:
         server.serve_until(0)
 
 
-def _sample_clock(server: _Router, stop: _StopFlag, poll_ms: int, period: int, now_ns) -> None:
+def _sample_clock(server: _Router, stop: _StopFlag, poll_ms: int, period: int, now_ns,
+                  collector: CollectorHold) -> None:
     service = server.service
     while stop.reason is None:
-        if not service.running:
+        if not service.running:  # between sessions the collector works (a server lives for days)
+            collector.release()
+            service.collector_held = False
             server.serve_pending(poll_ms)
             continue
+        if not collector.held:
+            collector.hold()
+            service.collector_held = True
         if service.first_sample is not None:  # the sample the clock starts at, at its instant
             _until_instant(server, service.first_sample[0], now_ns)
             if service.running and service.first_sample is not None and stop.reason is None:

@@ -188,3 +188,25 @@ def test_the_send_stamp_is_written_in_place_and_reads_back(sent, tick, truth):
     msg = unpack(stamp_sent(data, sent))
     assert msg["sent_ns"] == sent and msg["sample"] == wire and msg["op"] == "sample"
     assert len(stamp_sent(data, sent)) == len(data)
+
+
+def test_the_server_holds_its_collector_only_while_its_sample_clock_runs(rigsim_rt):
+    """A full collection in the emulator's process holds its samples for tens of ms, so the
+    collector is off while the clock runs; a server lives for days, so it works between sessions."""
+    ctx, sock = dealer(rigsim_rt.ready())
+    try:
+        assert call(sock, "status")["collector_held"] is False
+        call(sock, "hello", client="test")
+        assert call(sock, "start", stream=True)["ok"]
+        time.sleep(0.05)
+        running = call(sock, "status")
+        assert running["running"] and running["collector_held"] is True
+        call(sock, "bye")
+        deadline = time.monotonic() + 2.0
+        while call(sock, "status")["collector_held"] and time.monotonic() < deadline:
+            time.sleep(0.01)
+        after = call(sock, "status")
+        assert not after["running"] and after["collector_held"] is False
+    finally:
+        sock.close()
+        ctx.term()

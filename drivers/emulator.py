@@ -347,6 +347,19 @@ class _StreamTransport:
         self.ctx.term()
 
 
+#: an early sample is held by sleeping until this long before its instant, then spinning (ns)
+HOLD_SPIN_NS = 200_000
+
+
+def _hold_until(instant_ns: int) -> None:
+    """Wait until ``instant_ns`` (monotonic): sleep, then spin, so the wait ends on the instant."""
+    left = instant_ns - time.monotonic_ns()
+    if left > HOLD_SPIN_NS:
+        time.sleep((left - HOLD_SPIN_NS) / 1e9)
+    while time.monotonic_ns() < instant_ns:
+        pass
+
+
 def _decode(data: bytes, endpoint: str) -> dict:
     try:
         return unpack(data)
@@ -448,6 +461,10 @@ class EmulatorDriver(Driver):
         self.board_paced = mode == "realtime"
         self.stale = 0  # real time, clock-paced: ticks that found no new sample
         self._board_late: tuple[int | None, int | None] = (None, None)  # the board's late samples, writes
+        #: streaming early (same host): samples come before their instants and are held until then;
+        #: ``_held`` is the next one, read ahead by ``pending``
+        self._early = False
+        self._held: tuple[dict, int] | None = None
 
     # -- plumbing --------------------------------------------------------------------------
     def _call(self, op: str, **fields) -> dict:
@@ -525,7 +542,10 @@ class EmulatorDriver(Driver):
         elif self.mode == "realtime":
             self.first_sample_ns = None
             token = getattr(self._t, "dgram_token", None)
-            reply = self._call("start", stream=True, **({"datagram": token} if token else {}))
+            self._held = None
+            # a datagram stream is same-host: the samples may come early, held here until their instants
+            reply = self._call("start", stream=True, **({"datagram": token, "early": True} if token else {}))
+            self._early = bool(token)
             t0, tick, period = reply.get("t0_ns"), reply.get("tick"), reply.get("period_ns")
             if token and all(type(v) is int for v in (t0, tick, period)):
                 # a datagram stream is same-host: the server's monotonic clock is this one
@@ -534,9 +554,9 @@ class EmulatorDriver(Driver):
     def next_sample(self, timeout_s: float, *, newest: bool = False) -> InputSample:
         if self.where == "inproc":
             return self._take_inproc(self._t.clock.next_sample())
-        got = self._t.receive_sample(timeout_s, self.link)
-        while newest and got is not None and self._t.pending():
-            later = self._t.receive_sample(0.0, self.link)
+        got = self._next_message(timeout_s)
+        while newest and got is not None and self.pending():
+            later = self._next_message(0.0)
             if later is None:
                 break
             got = later
@@ -544,7 +564,15 @@ class EmulatorDriver(Driver):
             self.link.timeouts += 1
             raise self._lost(f"no sample within {timeout_s:g} s")
         self._take(*got)
+        if self._early and self._sample.sampled_ns is not None:
+            _hold_until(self._sample.sampled_ns)
         return self._sample
+
+    def _next_message(self, timeout_s: float) -> tuple[dict, int] | None:
+        if self._held is not None:
+            got, self._held = self._held, None
+            return got
+        return self._t.receive_sample(timeout_s, self.link)
 
     def _take(self, msg: dict, arrival_ns: int) -> None:
         try:
@@ -575,9 +603,19 @@ class EmulatorDriver(Driver):
         return self._sample
 
     def pending(self) -> bool:
+        """Real time: a sample is queued whose instant has come (the loop would not wait for it)."""
+        if self.mode != "realtime" or self._t is None:
+            return False
         if self.where == "inproc":
-            return self.mode == "realtime" and self._t is not None and self._t.clock.pending()
-        return self.mode == "realtime" and self._t is not None and self._t.pending()
+            return self._t.clock.pending()
+        if not self._early:
+            return self._t.pending()
+        if self._held is None:
+            self._held = self._t.receive_sample(0.0, self.link)
+        if self._held is None:
+            return False
+        instant = self._held[0].get("sample", {}).get("mono_ns") if isinstance(self._held[0].get("sample"), dict) else None
+        return type(instant) is not int or instant <= time.monotonic_ns()  # a malformed one: let _take say so
 
     def read(self) -> InputSample:
         if self._sample is None:

@@ -161,6 +161,11 @@ class BoardService:
         self.stream_datagram = None
         #: real time: the serve loop holds the garbage collector off while the sample clock runs
         self.collector_held = False
+        #: streaming by datagram, asked for at `start`: each sample is pushed once integrated,
+        #: before its instant, and the client holds it until then (``ahead_pushed``: the sample
+        #: held back for its instant has gone out already)
+        self.early = False
+        self.ahead_pushed = False
 
     def hold_clock(self) -> None:
         """Real time: stop the sample clock (after a reset or configure: the plant waits for `start`)."""
@@ -170,6 +175,7 @@ class BoardService:
             self.first_sample = None
             self.stream_datagram = None
             self.ahead = self._shown = None
+            self.early = self.ahead_pushed = False
 
     @property
     def published_tick(self) -> int:
@@ -184,10 +190,12 @@ class BoardService:
         self._shown = self.board.latest
         self.board.step()
         self.ahead = self.sample_message()
+        self.ahead_pushed = False
 
     def take_ahead(self) -> bytes:
         """The sample held back, now that its instant has come (the watchdog looks at it too)."""
         message, self.ahead, self._shown = self.ahead, None, None
+        self.ahead_pushed = False
         self.board.check_watchdog()
         return message
 
@@ -334,6 +342,10 @@ class BoardService:
                     and self.datagram_peer is not None):
                 raise _BadArgs("'datagram' must be the token of the latest hello, attached on the datagram "
                                "socket, with stream: true")
+        early = msg.get("early", False)
+        if not isinstance(early, bool) or (early and datagram is None):
+            raise _BadArgs(f"'early' must be true or false, and true only with 'datagram' (a client on this "
+                           f"host, whose clock is the server's), got {early!r}"[:300])
         lead = START_LEAD_PERIODS if stream else 0  # a REQ client reads the current sample at once
         self.epoch_ns = time.monotonic_ns() + (lead - self.board.tick) * self.period_ns
         self.board.last_write_tick = self.board.tick  # the watchdog counts from the start
@@ -344,6 +356,7 @@ class BoardService:
             if stream else None
         self.streaming = stream
         self.stream_datagram = self.datagram_peer if datagram is not None else None
+        self.early = early
         return {"tick": self.board.tick, "t0_ns": self.epoch_ns, "period_ns": self.period_ns}
 
     def _op_read(self, msg: Mapping) -> dict:
@@ -503,6 +516,11 @@ SPIN_NS = 200_000
 #: the host's tick is over by then (its p99 is ~0.4 ms after the instant) and the plant's period
 #: takes ~0.1 ms to integrate
 DEFER_NS = 350_000
+#: streaming early (the client holds each sample until its instant): the write answering a sample
+#: is integrated this long before the next instant, 0.3 ms after the latest, when the host's tick
+#: is over (its work p99 is ~0.25 ms), and the sample pushed at once; the earlier it goes, the
+#: longer a hold-up of this process can be without making the host's tick late
+EARLY_DEFER_NS = 700_000
 #: the longest sleep of the sample clock in its last millisecond before a sample instant (ns)
 SLICE_NS = 100_000
 #: real time, streaming: the sample the clock starts at is taken this many periods after `start`,
@@ -546,7 +564,7 @@ class _Router:
         millisecond before the deadline, and short sleeps of at most ``SLICE_NS`` fill the
         rest, so that the sample clock wakes close to its instant without spinning for long.
         Returns early when a request starts or stops the sample clock, which then has deadlines
-        of its own.
+        of its own. A client streaming early gets the sample integrated ahead as soon as it is.
         """
         running = self.service.running
         while True:
@@ -558,7 +576,11 @@ class _Router:
                 except zmq.Again:
                     break
                 self._answer(frames)
-            if self.service.running != running:
+            service = self.service
+            if service.early and service.ahead is not None and not service.ahead_pushed:
+                self.push_sample(service.ahead)  # integrated: the client holds it until its instant
+                service.ahead_pushed = True
+            if service.running != running:
                 return
             left = deadline_ns - time.monotonic_ns()
             if left <= 0:
@@ -665,7 +687,11 @@ def _serve_realtime(server: _Router, stop: _StopFlag, poll_ms: int) -> None:
 def _until_instant(server: _Router, due: int, now_ns) -> None:
     """Serve requests until ``due`` (monotonic ns): asleep until SPIN_NS before it, then spinning,
     so the instant does not depend on the kernel's wake-up (writes that land while spinning act on
-    this period); early if the clock stops."""
+    this period); early if the clock stops. Streaming early, the client holds each sample until
+    its instant, so this process does not spin for it."""
+    if server.service.early:
+        server.serve_until(due)
+        return
     server.serve_until(due - SPIN_NS)
     while server.service.running and now_ns() < due:
         server.serve_until(0)
@@ -684,7 +710,8 @@ def _sample_clock(server: _Router, stop: _StopFlag, poll_ms: int, period: int, n
             collector.hold()
             service.collector_held = True
         if service.first_sample is not None:  # the sample the clock starts at, at its instant
-            _until_instant(server, service.first_sample[0], now_ns)
+            if not service.early:
+                _until_instant(server, service.first_sample[0], now_ns)
             if service.running and service.first_sample is not None and stop.reason is None:
                 server.push_sample(service.first_sample[1])
                 service.first_sample = None
@@ -695,7 +722,7 @@ def _sample_clock(server: _Router, stop: _StopFlag, poll_ms: int, period: int, n
             # the host's tick for the latest sample is running now; its write is integrated
             # after it, at DEFER_NS before the instant, so the two do not share a CPU
             service.defer_step, service.written = True, False
-            server.serve_until(due - DEFER_NS)
+            server.serve_until(due - (EARLY_DEFER_NS if service.early else DEFER_NS))
             service.defer_step = False
             if service.written and service.running and service.ahead is None:
                 service._step_ahead()
@@ -703,7 +730,10 @@ def _sample_clock(server: _Router, stop: _StopFlag, poll_ms: int, period: int, n
         if not service.running or stop.reason is not None:
             continue
         if service.ahead is not None:
-            server.push_sample(service.take_ahead())
+            pushed = service.ahead_pushed
+            message = service.take_ahead()
+            if not pushed:
+                server.push_sample(message)
             continue
         behind = (now_ns() - service.epoch_ns) // period - service.board.tick
         if behind > 1:

@@ -76,9 +76,51 @@ def test_the_driver_streams_over_the_datagram_socket_and_controls_the_plant(rigs
     assert ticks == list(range(ticks[0], ticks[0] + 401))  # every sample, in order
     assert stats["dropped"] == 0 and stats["errors"] == 0
     assert moved > 0.005  # the writes reached the valve: the piston extended by more than 5 mm
-    # each sample says when the board sent it: on or after its instant (the sample clock spins to
-    # it), before it was taken here; so a tick's lateness splits into the board's and the rest
-    assert all(type(sent) is int and sampled <= sent <= got for sampled, sent, got in sends)
+    # each sample says when the board sent it, before it was taken here, so a tick's lateness
+    # splits into the board's and the rest; same host, the board sends a sample once it is
+    # integrated, before its instant, and the driver holds it until then: never handed over early
+    assert all(type(sent) is int and sent <= got and sampled <= got for sampled, sent, got in sends)
+    assert sum(sent < sampled for sampled, sent, _ in sends) > len(sends) // 2
+
+
+def test_an_early_sample_is_held_until_its_instant_and_not_counted_as_pending(rigsim_rt):
+    """``pending`` (the skip policy's question: is a sample due already?) reads the next sample
+    ahead but says yes only once its instant has come; ``next_sample`` then hands it over."""
+    driver = EmulatorDriver(CYL, endpoint=rigsim_rt.ready(), mode="realtime", seed=3)
+    driver.open()
+    try:
+        driver.start()
+        future_seen = 0
+        for _ in range(200):
+            s = driver.next_sample(2.0)
+            assert time.monotonic_ns() >= s.sampled_ns
+            driver.write({OUT: 5.5})
+            give_up = time.monotonic() + 2.0
+            while True:
+                assert time.monotonic() < give_up, "no sample became due within 2 s"
+                due = driver.pending()
+                held = driver._held
+                if held is not None and held[0]["sample"]["mono_ns"] > time.monotonic_ns():
+                    assert not due  # its instant was still ahead when pending() answered
+                    future_seen += 1
+                if due:
+                    break
+        assert future_seen > 0  # samples did come ahead of their instants
+        assert driver.next_sample(0.0).tick == s.tick + 1  # the one pending() read ahead
+    finally:
+        driver.close()
+
+
+def test_early_samples_need_the_datagram_stream(rigsim_rt):
+    ctx, sock = dealer(rigsim_rt.ready())
+    try:
+        call(sock, "hello", client="test")
+        refused = call(sock, "start", stream=True, early=True)
+        assert not refused["ok"] and refused["error"]["code"] == "bad_args" and "datagram" in refused["error"]["message"]
+        assert not call(sock, "start", stream=True, early="yes")["ok"]
+    finally:
+        sock.close()
+        ctx.term()
 
 
 def test_strangers_on_the_datagram_socket_get_nothing_and_change_nothing(rigsim_rt):

@@ -162,10 +162,8 @@ class BoardService:
         #: real time: the serve loop holds the garbage collector off while the sample clock runs
         self.collector_held = False
         #: streaming by datagram, asked for at `start`: each sample is pushed once integrated,
-        #: before its instant, and the client holds it until then (``ahead_pushed``: the sample
-        #: held back for its instant has gone out already)
+        #: before its instant, and the client holds it until then
         self.early = False
-        self.ahead_pushed = False
 
     def hold_clock(self) -> None:
         """Real time: stop the sample clock (after a reset or configure: the plant waits for `start`)."""
@@ -175,7 +173,7 @@ class BoardService:
             self.first_sample = None
             self.stream_datagram = None
             self.ahead = self._shown = None
-            self.early = self.ahead_pushed = False
+            self.early = False
 
     @property
     def published_tick(self) -> int:
@@ -190,12 +188,10 @@ class BoardService:
         self._shown = self.board.latest
         self.board.step()
         self.ahead = self.sample_message()
-        self.ahead_pushed = False
 
     def take_ahead(self) -> bytes:
         """The sample held back, now that its instant has come (the watchdog looks at it too)."""
         message, self.ahead, self._shown = self.ahead, None, None
-        self.ahead_pushed = False
         self.board.check_watchdog()
         return message
 
@@ -516,10 +512,11 @@ SPIN_NS = 200_000
 #: the host's tick is over by then (its p99 is ~0.4 ms after the instant) and the plant's period
 #: takes ~0.1 ms to integrate
 DEFER_NS = 350_000
-#: streaming early (the client holds each sample until its instant): the write answering a sample
-#: is integrated this long before the next instant, 0.3 ms after the latest, when the host's tick
-#: is over (its work p99 is ~0.25 ms), and the sample pushed at once; the earlier it goes, the
-#: longer a hold-up of this process can be without making the host's tick late
+#: streaming early (the client holds each sample until its instant): the process wakes once a
+#: period, this long before the next instant (0.3 ms after the latest, when the host's tick is
+#: over: its work p99 is ~0.25 ms), integrates the period the host's write answered and pushes the
+#: sample at once; the earlier it goes, the longer a hold-up of this process can be without
+#: making the host's tick late, and with one wake-up a period the process leaves the CPUs alone
 EARLY_DEFER_NS = 700_000
 #: the longest sleep of the sample clock in its last millisecond before a sample instant (ns)
 SLICE_NS = 100_000
@@ -557,7 +554,7 @@ class _Router:
         """Answer the requests that arrive within ``timeout_ms``."""
         self.serve_until(time.monotonic_ns() + timeout_ms * 1_000_000)
 
-    def serve_until(self, deadline_ns: int) -> None:
+    def serve_until(self, deadline_ns: int, *, coarse: bool = False) -> None:
         """Answer requests as they arrive until ``deadline_ns`` (monotonic), sleeping in between.
 
         ZeroMQ's poll counts in whole milliseconds: it waits for requests until about a
@@ -565,6 +562,7 @@ class _Router:
         rest, so that the sample clock wakes close to its instant without spinning for long.
         Returns early when a request starts or stops the sample clock, which then has deadlines
         of its own. A client streaming early gets the sample integrated ahead as soon as it is.
+        ``coarse``: the last millisecond in one sleep (requests wait until the deadline).
         """
         running = self.service.running
         while True:
@@ -577,9 +575,8 @@ class _Router:
                     break
                 self._answer(frames)
             service = self.service
-            if service.early and service.ahead is not None and not service.ahead_pushed:
-                self.push_sample(service.ahead)  # integrated: the client holds it until its instant
-                service.ahead_pushed = True
+            if service.early and service.ahead is not None:
+                self.push_sample(service.take_ahead())  # integrated: the client holds it until its instant
             if service.running != running:
                 return
             left = deadline_ns - time.monotonic_ns()
@@ -588,7 +585,7 @@ class _Router:
             if left > 2_000_000:
                 self.poller.poll((left - 1_000_000) // 1_000_000)
             else:
-                time.sleep(min(left, SLICE_NS) / 1e9)
+                time.sleep((left if coarse else min(left, SLICE_NS)) / 1e9)
 
     def _answer(self, frames: list[bytes]) -> None:
         if b"" in frames:
@@ -687,11 +684,7 @@ def _serve_realtime(server: _Router, stop: _StopFlag, poll_ms: int) -> None:
 def _until_instant(server: _Router, due: int, now_ns) -> None:
     """Serve requests until ``due`` (monotonic ns): asleep until SPIN_NS before it, then spinning,
     so the instant does not depend on the kernel's wake-up (writes that land while spinning act on
-    this period); early if the clock stops. Streaming early, the client holds each sample until
-    its instant, so this process does not spin for it."""
-    if server.service.early:
-        server.serve_until(due)
-        return
+    this period); early if the clock stops."""
     server.serve_until(due - SPIN_NS)
     while server.service.running and now_ns() < due:
         server.serve_until(0)
@@ -716,6 +709,9 @@ def _sample_clock(server: _Router, stop: _StopFlag, poll_ms: int, period: int, n
                 server.push_sample(service.first_sample[1])
                 service.first_sample = None
             continue
+        if service.early:
+            _early_period(server, period, now_ns)
+            continue
         # the next sample's instant (integrated already if the host's write for this period came)
         due = service.epoch_ns + (service.board.tick + (service.ahead is None)) * period
         if service.ahead is None and service.streaming:
@@ -730,10 +726,7 @@ def _sample_clock(server: _Router, stop: _StopFlag, poll_ms: int, period: int, n
         if not service.running or stop.reason is not None:
             continue
         if service.ahead is not None:
-            pushed = service.ahead_pushed
-            message = service.take_ahead()
-            if not pushed:
-                server.push_sample(message)
+            server.push_sample(service.take_ahead())
             continue
         behind = (now_ns() - service.epoch_ns) // period - service.board.tick
         if behind > 1:
@@ -743,3 +736,35 @@ def _sample_clock(server: _Router, stop: _StopFlag, poll_ms: int, period: int, n
             service.board.check_watchdog()
             server.push_sample()
 
+
+def _early_period(server: _Router, period: int, now_ns) -> None:
+    """One period of a stream whose client holds each sample until its instant (``early``).
+
+    The latest sample k has been pushed (its instant may be ahead). The process wakes once,
+    ``period − EARLY_DEFER_NS`` after instant k: the host's write answering sample k has come by
+    then, so the period is integrated and sample k+1 pushed at once. A write that has not come
+    yet is waited for in short sleeps and integrated on arrival; none by instant k+1, and the
+    period is integrated with the outputs held, as on the other path. Nothing here waits for an
+    instant itself: the host does.
+    """
+    service = server.service
+    k = service.board.tick
+    service.defer_step, service.written = True, False
+    server.serve_until(service.epoch_ns + k * period + (period - EARLY_DEFER_NS), coarse=True)
+    service.defer_step = False
+    if not service.running or service.board.tick != k:
+        return
+    if service.written:
+        service._step_ahead()
+        server.serve_until(0)  # pushes it
+        return
+    server.serve_until(service.epoch_ns + (k + 1) * period)  # a write now integrates on arrival
+    if not service.running or service.board.tick != k:
+        return
+    behind = (now_ns() - service.epoch_ns) // period - k
+    if behind > 1:
+        service.late_ticks += behind - 1
+    for _ in range(max(behind, 1)):
+        service.board.step()
+        service.board.check_watchdog()
+        server.push_sample()

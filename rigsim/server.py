@@ -728,13 +728,20 @@ def _sample_clock(server: _Router, stop: _StopFlag, poll_ms: int, period: int, n
         if service.ahead is not None:
             server.push_sample(service.take_ahead())
             continue
-        behind = (now_ns() - service.epoch_ns) // period - service.board.tick
-        if behind > 1:
-            service.late_ticks += behind - 1
-        for _ in range(max(behind, 1)):
-            service.board.step()
-            service.board.check_watchdog()
-            server.push_sample()
+        _take_held(server, period, now_ns)
+
+
+def _take_held(server: _Router, period: int, now_ns) -> None:
+    """No write came for the latest sample by the next instant: integrate the period with the
+    outputs held and push the sample, and every later one already due (counted late)."""
+    service = server.service
+    behind = (now_ns() - service.epoch_ns) // period - service.board.tick
+    if behind > 1:
+        service.late_ticks += behind - 1
+    for _ in range(max(behind, 1)):
+        service.board.step()
+        service.board.check_watchdog()
+        server.push_sample()
 
 
 def _early_period(server: _Router, period: int, now_ns) -> None:
@@ -761,10 +768,4 @@ def _early_period(server: _Router, period: int, now_ns) -> None:
     server.serve_until(service.epoch_ns + (k + 1) * period)  # a write now integrates on arrival
     if not service.running or service.board.tick != k:
         return
-    behind = (now_ns() - service.epoch_ns) // period - k
-    if behind > 1:
-        service.late_ticks += behind - 1
-    for _ in range(max(behind, 1)):
-        service.board.step()
-        service.board.check_watchdog()
-        server.push_sample()
+    _take_held(server, period, now_ns)

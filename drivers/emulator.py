@@ -384,17 +384,18 @@ class _InprocTransport:
                                     friction_models=friction_models)
         self.service.board.warm_up()  # the plant's kernels compiled or loaded now, not in tick 0
         self.clock = InProcessSampleClock(self.service) if mode == "realtime" else None
-        self._refused = (NonFiniteOutput, UnknownChannel)
+        self._nonfinite, self._unknown = NonFiniteOutput, UnknownChannel
 
     def write(self, tick: int, outputs: Mapping[str, float], stats) -> None:
         """Real time: the outputs answering sample ``tick``, to the board's sample clock."""
         try:
             self.clock.write(tick, outputs)
-        except self._refused as exc:
+        except self._nonfinite:  # the board put those channels at their safe value, as over a socket
             stats.errors += 1
-            if not isinstance(exc, self._refused[0]):  # a non-finite volt: put safe, as over a socket
-                raise ProtocolError(f"no output channel {str(exc.args[0])[:100]!r}; outputs: "
-                                    f"{', '.join(self.service.board.outputs())}", endpoint=self.endpoint) from None
+        except self._unknown as exc:
+            stats.errors += 1
+            raise ProtocolError(f"no output channel {str(exc.args[0])[:100]!r}; outputs: "
+                                f"{', '.join(self.service.board.outputs())}", endpoint=self.endpoint) from None
 
     def request(self, msg: Mapping, stats) -> dict:
         return self.service.handle(msg)
@@ -614,8 +615,9 @@ class EmulatorDriver(Driver):
             self._held = self._t.receive_sample(0.0, self.link)
         if self._held is None:
             return False
-        instant = self._held[0].get("sample", {}).get("mono_ns") if isinstance(self._held[0].get("sample"), dict) else None
-        return type(instant) is not int or instant <= time.monotonic_ns()  # a malformed one: let _take say so
+        wire = self._held[0].get("sample")
+        instant = wire.get("mono_ns") if isinstance(wire, dict) else None
+        return type(instant) is not int or instant <= time.monotonic_ns()  # a malformed one: _take says so
 
     def read(self) -> InputSample:
         if self._sample is None:

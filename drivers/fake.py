@@ -126,8 +126,13 @@ class FakeDriver(Driver):
         tick = self.tick
         while tick in self.lose:
             tick += 1
-        late = self.send_late.get(tick, 0) if self.send_late is not None else 0
-        return self._t0_ns + tick * round(1e9 / self._given.rate_hz) + late <= self._now()
+        due, sent = self._instants(tick)
+        return (sent or due) <= self._now()
+
+    def _instants(self, tick: int) -> tuple[int, int | None]:
+        """Board pacing: when sample ``tick`` is taken, and when it is sent (None: not stamped)."""
+        due = self._t0_ns + tick * round(1e9 / self._given.rate_hz)
+        return due, (None if self.send_late is None else due + self.send_late.get(tick, 0))
 
     def next_sample(self, timeout_s: float, *, newest: bool = False) -> InputSample:
         """Board pacing: the next sample of the stream (tick ``self.tick``, or later past the lost
@@ -139,8 +144,7 @@ class FakeDriver(Driver):
             self.start()
         while self.tick in self.lose:
             self.tick += 1
-        due = self._t0_ns + self.tick * round(1e9 / self._given.rate_hz)
-        sent = None if self.send_late is None else due + self.send_late.get(self.tick, 0)
+        due, sent = self._instants(self.tick)
         now = self._now()
         if (sent or due) > now:
             self._sleep(((sent or due) - now) / 1e9)

@@ -50,7 +50,6 @@ class InProcessSampleClock:
         self._now = now_ns
         self._sleep = sleep
         self.epoch_ns = 0  # instant of sample 0 (monotonic ns), set by start()
-        self.running = False
         #: samples taken and not yet handed to the host: (instant ns, sample), oldest first
         self.queue: collections.deque[tuple[int, InputSample]] = collections.deque()
         self.dropped = 0  # samples taken while the queue was full (the host sees gaps)
@@ -58,6 +57,11 @@ class InProcessSampleClock:
     @property
     def board(self) -> VirtualBoard:
         return self.service.board  # a configure replaces it
+
+    @property
+    def running(self) -> bool:
+        """The clock runs from :meth:`start` until :meth:`stop` (or a configure, reset or bye)."""
+        return self.service.running
 
     def instant(self, tick: int) -> int:
         """When sample ``tick`` is taken (monotonic ns)."""
@@ -72,12 +76,10 @@ class InProcessSampleClock:
         board.last_write_tick = board.tick  # the watchdog counts from the start
         self.queue.clear()
         self.queue.append((self.instant(board.tick), board.latest))
-        self.running = True
         self.service.running = True
         return self.instant(board.tick)
 
     def stop(self) -> None:
-        self.running = False
         self.service.running = False
         self.queue.clear()
 

@@ -159,8 +159,8 @@ class BoardService:
         self.datagram_token: str | None = None
         self.datagram_peer = None
         self.stream_datagram = None
-        #: real time: the serve loop holds the garbage collector off while the sample clock runs
-        self.collector_held = False
+        #: real time: the serve loop's hold on the garbage collector, off while the sample clock runs
+        self.collector: CollectorHold | None = None
         #: streaming by datagram, asked for at `start`: each sample is pushed once integrated,
         #: before its instant, and the client holds it until then
         self.early = False
@@ -419,7 +419,7 @@ class BoardService:
             "late_writes": self.late_writes,
             "running": self.running,
             "nonfinite_writes": b.nonfinite_writes,
-            "collector_held": self.collector_held,
+            "collector_held": self.collector is not None and self.collector.held,
             # the truth's parameter vector (hil.models.params layout): what the plant integrates
             "plant_vec": [float(v) for v in b.plant.params.vec],
         }
@@ -673,12 +673,11 @@ def _serve_realtime(server: _Router, stop: _StopFlag, poll_ms: int) -> None:
     service = server.service
     period = service.period_ns
     now_ns = time.monotonic_ns
-    collector = CollectorHold()  # the board's clock must not wait for a collection of tens of ms
+    service.collector = collector = CollectorHold()  # the board's clock must not wait for a collection
     try:
         _sample_clock(server, stop, poll_ms, period, now_ns, collector)
     finally:
         collector.release()
-        service.collector_held = False
 
 
 def _until_instant(server: _Router, due: int, now_ns) -> None:
@@ -696,12 +695,9 @@ def _sample_clock(server: _Router, stop: _StopFlag, poll_ms: int, period: int, n
     while stop.reason is None:
         if not service.running:  # between sessions the collector works (a server lives for days)
             collector.release()
-            service.collector_held = False
             server.serve_pending(poll_ms)
             continue
-        if not collector.held:
-            collector.hold()
-            service.collector_held = True
+        collector.hold()  # idempotent
         if service.first_sample is not None:  # the sample the clock starts at, at its instant
             if not service.early:
                 _until_instant(server, service.first_sample[0], now_ns)
@@ -718,7 +714,7 @@ def _sample_clock(server: _Router, stop: _StopFlag, poll_ms: int, period: int, n
             # the host's tick for the latest sample is running now; its write is integrated
             # after it, at DEFER_NS before the instant, so the two do not share a CPU
             service.defer_step, service.written = True, False
-            server.serve_until(due - (EARLY_DEFER_NS if service.early else DEFER_NS))
+            server.serve_until(due - DEFER_NS)
             service.defer_step = False
             if service.written and service.running and service.ahead is None:
                 service._step_ahead()

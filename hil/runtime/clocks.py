@@ -348,7 +348,7 @@ class BoardPacedClock(Clock):
 
     def summary(self) -> dict:
         out = super().summary()
-        known = self.stats.board_send.n > 0 or bool(self._board_send)
+        known = self.stats.board_send.n > 0  # (the summary has binned every figure)
         out.update(self._lateness_summary(), lost_samples=self.lost,
                    board_send_us=self.stats.board_send.summary_us() if known else None,
                    overrun_runs_board=self.stats.overrun_runs_board if known else None)

@@ -263,10 +263,6 @@ def print_variant(res: dict, period_s: float) -> None:
     dt = s["elapsed_s"]
     print(f"   {'loop period error':<24}" + "".join(f"{fmt(pe[k]):>10}" for k in keys)
           + f"{100 * loop['cpu_fraction']:7.1f}%")
-    send = t.get("board_send_us")
-    if send:  # rigsim stamps when it sent each sample: the board's share of the lateness
-        print(f"   {'  of which the board sent late':<28}" + "".join(f"{fmt(send[k]):>10}" for k in keys)
-              + f"{'':>10}{1e4 * t['overrun_runs_board'] / ticks:10.1f}   (runs begun by the board)")
     if "error" in ct:
         print(f"   cyclictest: {ct['error']}")
     else:

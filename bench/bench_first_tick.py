@@ -5,7 +5,9 @@ Runs ``--runs`` short real-time runs of a config (the emulator spawned, or in pr
 first_tick_work``), the median tick's, their ratio, tick 0's slowest stage, and how late tick 0
 and the median tick started after their samples' instants (the log's ``period_error_us``). With
 ``--without-rehearsal`` the rehearsal the runtime does right after the start exchange is skipped
-(the warm-up before it still runs), to show what that rehearsal buys.
+(the warm-up before it still runs), to show what that rehearsal buys. The last column and line
+give the base rate: how often the later ticks of the same runs cost more than 2x their run's
+median, against how often tick 0 does.
 
 Usage::
 
@@ -47,11 +49,13 @@ def main() -> None:
     from hil.runtime.loop import Loop
 
     first_stamps: list = []
+    works: list[int] = []  # every tick's work (ns), for how often a later tick is as slow as tick 0 may be
     add = timing_stats.StageTimes.add
 
     def keep_first(self, stamps):
         if not first_stamps:
             first_stamps.append(stamps)
+        works.append(stamps[-1] - stamps[0])
         add(self, stamps)
 
     timing_stats.StageTimes.add = keep_first
@@ -69,10 +73,13 @@ def main() -> None:
     print(f"# {Path(args.config).name}, {args.runs} runs of {args.duration:g} s"
           f"{', endpoint ' + args.endpoint if args.endpoint else ''}{''.join(', ' + s for s in args.set)}, "
           f"{'without' if args.without_rehearsal else 'with'} the rehearsal after start; µs")
-    print("| run | tick 0 | median tick | ratio | tick 0's slowest stage | tick 0 late | median late |")
-    print("| ---: | ---: | ---: | ---: | --- | ---: | ---: |")
+    print("| run | tick 0 | median tick | ratio | tick 0's slowest stage | tick 0 late | median late "
+          "| later ticks over 2x the median |")
+    print("| ---: | ---: | ---: | ---: | --- | ---: | ---: | ---: |")
+    later_over = later_n = 0
     for i in range(args.runs):
         first_stamps.clear()
+        works.clear()
         with tempfile.TemporaryDirectory() as tmp:
             r = api.run(args.config, Path(tmp) / "run", mode="realtime", duration_s=args.duration,
                         set=["loop.timing.overrun_policy=count", *args.set],
@@ -84,10 +91,18 @@ def main() -> None:
         s = first_stamps[0]
         per_stage = {stages[j]: (s[j + 1] - s[j]) / 1e3 for j in range(len(stages))}
         worst = max(per_stage, key=per_stage.get)
+        over = sum(w > 2e3 * st["work"]["p50"] for w in works[1:])
+        later_over += over
+        later_n += len(works) - 1
         print(f"| {i + 1} | {st['first_tick_work']:.0f} | {st['work']['p50']:.0f} | {ratio:.1f} | "
-              f"{worst} {per_stage[worst]:.0f} | {late0:.0f} | {r.summary['timing']['period_error_us']['p50']:.0f} |")
+              f"{worst} {per_stage[worst]:.0f} | {late0:.0f} | {r.summary['timing']['period_error_us']['p50']:.0f} "
+              f"| {100 * over / max(len(works) - 1, 1):.1f} % |")
+    within = sum(r <= 2.0 for r in ratios)
     print(f"\nratio: median {statistics.median(ratios):.2f}, min {min(ratios):.2f}, max {max(ratios):.2f}; "
-          f"{sum(r <= 2.0 for r in ratios)} of {len(ratios)} runs within 2x")
+          f"{within} of {len(ratios)} runs within 2x")
+    # the base rate: how often any later tick of the same runs costs more than 2x its run's median
+    print(f"tick 0 over 2x the median in {100 * (len(ratios) - within) / len(ratios):.1f} % of runs; "
+          f"the later ticks of the same runs in {100 * later_over / max(later_n, 1):.1f} % of {later_n} ticks")
 
 
 if __name__ == "__main__":

@@ -34,8 +34,11 @@ from hil.runtime.signal_chain import check_inventory
 __all__ = ["run_experiment", "RunResult", "RunHandle"]
 
 #: real time: the rehearsal after ``start`` begins this long before a board's announced first
-#: sample (ns): it takes about 0.1 ms, and time.sleep may wake ~0.1 ms late
-REHEARSAL_LEAD_NS = 300_000
+#: sample (ns). The rehearsal takes 0.07-0.15 ms, time.sleep may wake ~0.1 ms late, and the
+#: loop's first wait then receives and decodes the sample (~0.06 ms, held until its instant when
+#: it came early); with 0.3 ms tick 0 started 0.1-0.5 ms after its sample's instant
+#: (bench/bench_first_tick.py's "tick 0 late")
+REHEARSAL_LEAD_NS = 600_000
 
 
 @dataclass
@@ -177,6 +180,9 @@ def run_experiment(cfg: ExperimentConfig, run_dir: str | Path, *, parts: Parts |
         log.event(0, "start", f"{cfg.name}: {cfg.controller.kind} on {inv.board} ({cfg.driver.mode}, "
                               f"{clock.kind} clock)")
         try:
+            # the process's age is read here, not at tick 0: its first read takes ~0.2 ms, which
+            # would land between the rehearsal below and the first sample
+            age_s, age_ns = os_realtime.process_age_s(), time.monotonic_ns()
             driver.start()  # real time: the board's sample clock and tick 0 begin together
             if realtime:
                 # once more, now: the start exchange ran other code since the warm-up, and a
@@ -190,7 +196,8 @@ def run_experiment(cfg: ExperimentConfig, run_dir: str | Path, *, parts: Parts |
                     if 0 < wait_ns < 1_000_000_000:
                         time.sleep(wait_ns / 1e9)
                 loop.warm_up(first, rounds=1)
-            summary["startup_s"] = os_realtime.process_age_s()  # from the command to tick 0
+            # from the command to tick 0
+            summary["startup_s"] = None if age_s is None else age_s + (time.monotonic_ns() - age_ns) / 1e9
             outcome = _run_with_signals(loop)
         finally:
             if rt is not None:

@@ -335,3 +335,32 @@ def test_compressions(tmp_path, compression):
     path = write_log(tmp_path / "log.mcap", values, compression=compression)
     data = read_log(path)
     np.testing.assert_array_equal(bits(data.columns["ctrl/obs/s"]), bits(values[:, -1]))
+
+
+def test_the_flush_follows_the_loops_hand_over_not_the_timer(tmp_path):
+    """Asked for its partial batches, the loop hands them over at its next record; the writer
+    flushes then (in the loop's idle time), without waiting for the flush to fall due. The
+    schedule's clock is frozen just inside the request window, so only the hand-over can flush."""
+    now = [0.0]
+    log = RunLog(tmp_path / "log.mcap", columns=["x"], timing_columns=["pe"], metadata={},
+                 batch_ticks=100, flush_interval_s=0.05, monotonic=lambda: now[0])
+    log.start()
+    log.record(0, (0.0,))
+    log.record_timing(0, (1.0,))
+    now[0] = 0.05 - 0.001  # due in 1 ms, and the clock stays here: the timer never flushes
+    deadline = time.monotonic() + 5
+    while not (log._want_sig and log._want_tim) and time.monotonic() < deadline:
+        time.sleep(0.001)
+    assert log._want_sig and log._want_tim
+    log.record(1, (1.0,))  # the signals' partial batch: not all that was asked for, no flush yet
+    time.sleep(0.05)
+    chunks_after_one = log._stats["chunks"]
+    log.record_timing(1, (2.0,))  # the last one asked for: the writer flushes now
+    while log._stats["chunks"] == 0 and time.monotonic() < deadline:
+        time.sleep(0.001)
+    chunks_after_both = log._stats["chunks"]
+    log.close()
+    assert chunks_after_one == 0
+    assert chunks_after_both == 1
+    data = read_log(tmp_path / "log.mcap")
+    assert data.tick.tolist() == [0, 1]

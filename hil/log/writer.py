@@ -6,9 +6,11 @@ when the writer asks for it, the list is handed to a bounded queue. A writer thr
 batches into NumPy arrays, encodes them as MCAP messages and writes one chunk every
 ``flush_interval_s`` of wall time. No disk I/O ever happens in the loop thread.
 
-Crash safety: shortly before each flush the writer asks the loop to hand over its partial
-batch, so at every flush everything passed to ``record()`` more than about
-``flush_interval_s`` + 5 ms earlier is in the file (one ``write()``, already in the kernel).
+Crash safety: shortly (5 ms) before each flush is due the writer asks the loop to hand over its
+partial batches, and flushes as soon as they have come, so at every flush everything passed to
+``record()`` more than about ``flush_interval_s`` + 5 ms earlier is in the file (one ``write()``,
+already in the kernel). The hand-over is the loop's record stage, so the flush runs right after
+it, in the time the loop waits for its next tick, not inside a tick.
 A SIGKILL therefore loses at most ~60 ms of ticks with the default 50 ms interval. (Power
 loss is a different matter: ``fsync_interval_s`` bounds what the disk may not yet hold.)
 
@@ -37,7 +39,7 @@ import struct
 import threading
 import time
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 import yaml
@@ -86,6 +88,7 @@ class RunLog:
     block_timeout_s:  longest wait for queue room under ``"block"`` before LogOverflowError
     compression:      chunk compression, ``"zstd"``, ``"lz4"`` or ``"none"``
     fsync_interval_s: fsync the file at most this often (s); None never (SIGKILL-safe anyway)
+    monotonic:        the clock of the flush schedule (s; time.monotonic), for tests
 
     The file, its header and all metadata are written by the constructor (so a bad path fails
     here, and a log killed at any later point still says what run it was). ``start()`` starts
@@ -108,6 +111,7 @@ class RunLog:
         block_timeout_s: float = 1.0,
         compression: str = "zstd",
         fsync_interval_s: float | None = 1.0,
+        monotonic: Callable[[], float] = time.monotonic,
     ):
         if not (period_s > 0 and math.isfinite(period_s)):
             raise ValueError(f"period_s must be > 0, got {period_s!r}")
@@ -122,6 +126,7 @@ class RunLog:
         if compression not in COMPRESSIONS:
             raise ValueError(f"compression must be one of {COMPRESSIONS}, got {compression!r}")
         self.path = Path(path)
+        self._monotonic = monotonic  # the writer's flush schedule (s); injected in tests
         self.period_s = float(period_s)
         self._period_ns = int(round(period_s * 1e9))
         if self._period_ns < 1:
@@ -402,13 +407,15 @@ class RunLog:
         grace = min(0.005, interval / 4)  # ask for partial batches this long before a flush
         pending: dict[int, list] = {_SIGNALS: [], _TIMING: []}
         n_pending = 0
-        now = time.monotonic()
+        monotonic = self._monotonic
+        now = monotonic()
         next_flush = now + interval
         next_fsync = now + (self._fsync_interval_s or math.inf)
         requested = False
+        awaiting: set[int] = set()  # the streams whose partial batches were asked for, not yet come
         cpu0 = time.thread_time()
         while True:
-            now = time.monotonic()
+            now = monotonic()
             if now >= next_flush or n_pending >= _MAX_CHUNK_TICKS:
                 self._flush(pending)
                 n_pending = 0
@@ -417,12 +424,14 @@ class RunLog:
                     next_fsync = now + self._fsync_interval_s
                 next_flush = now + interval
                 requested = False
+                awaiting.clear()
                 continue
             if not requested and now >= next_flush - grace:
-                # only when the loop holds rows: before tick 0 (the writer starts before the
-                # warm-up) a request would make tick 0 hand over a batch of one, its costliest part
-                if self._sig_ticks or self._tim_ticks:
-                    self._want_sig = self._want_tim = True
+                # only the streams the loop holds rows of: before tick 0 (the writer starts
+                # before the warm-up) a request would make tick 0 hand over a batch of one, its
+                # costliest part
+                awaiting = {kind for kind, rows in ((_SIGNALS, self._sig_ticks), (_TIMING, self._tim_ticks)) if rows}
+                self._want_sig, self._want_tim = _SIGNALS in awaiting, _TIMING in awaiting
                 requested = True
             wake = next_flush if requested else next_flush - grace
             try:
@@ -437,6 +446,13 @@ class RunLog:
             pending[kind].append(self._convert(kind, ticks, rows))
             n_pending += len(ticks)
             self._busy_s += time.perf_counter() - t0
+            if awaiting and kind in awaiting:
+                awaiting.discard(kind)
+                if not awaiting:
+                    # every partial batch asked for is here: flush now, right after the loop's
+                    # record stage handed the last one over, in the loop's idle time (on the
+                    # timer the flush held the interpreter inside a tick 1 time in 3)
+                    next_flush = now
         while True:  # close() queued everything before _STOP; nothing should be left
             try:
                 item = self._queue.get_nowait()

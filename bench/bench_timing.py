@@ -26,6 +26,7 @@ Closed-loop variants:
               inproc://): its sample clock is the host's, one wake-up per tick  vs cyclictest (SCHED_OTHER)
   dabsmc-inproc-rt  dabsmc-inproc with SCHED_FIFO 80                 vs cyclictest -p 80 -m
   dabsmc-pinned  DAB-SMC, loop pinned to the last CPU, rigsim to the others  vs cyclictest (not run unless named)
+  dabsmc-shared-cpu  DAB-SMC, loop and rigsim both on the last CPU        vs cyclictest (not run unless named)
 
 Clock variants:
   sleep-only  spin 0, no process options           vs cyclictest (SCHED_OTHER)
@@ -93,6 +94,9 @@ CLOSED_LOOP = {
                                                   "loop.timing.mlockall": True}, True),
     # the loop on the last CPU it may use, the spawned emulator on the others (not run unless named)
     "dabsmc-pinned": ("cylinder-dabsmc-sine", {"loop.timing.cpu_affinity": [max(os.sched_getaffinity(0))]}, False),
+    # the loop and the spawned emulator both on the last CPU (a vCPU's stall holds both at once)
+    "dabsmc-shared-cpu": ("cylinder-dabsmc-sine", {"loop.timing.cpu_affinity": [max(os.sched_getaffinity(0))],
+                                                   "loop.timing.emulator_cpus": "loop"}, False),
 }
 
 

@@ -47,13 +47,15 @@ def make_driver(section: DriverSection, *, rig_path: str | Path, rig_overrides: 
 
 def driver_for(cfg: ExperimentConfig) -> Driver:
     """A new, unopened driver for an experiment's ``driver.endpoint``. A spawned emulator's sample
-    clock runs one SCHED_FIFO priority above the loop's when the loop asks for one, and on the
-    CPUs the loop is not pinned to when it is pinned (``loop.timing.cpu_affinity``)."""
+    clock runs one SCHED_FIFO priority above the loop's when the loop asks for one, and, when the
+    loop is pinned (``loop.timing.cpu_affinity``), on the CPUs it is not pinned to, or on the
+    loop's own with ``loop.timing.emulator_cpus: loop``."""
     timing = cfg.loop.timing
     fifo = timing.sched_fifo_priority
     return make_driver(cfg.driver, rig_path=cfg.rig_path(), rig_overrides=cfg.rig_overrides(), seed=cfg.seed,
                        truth=cfg.log.truth, board_priority=None if fifo is None else min(fifo + 1, 99),
-                       board_cpus=_other_cpus(timing.cpu_affinity))
+                       board_cpus=tuple(timing.cpu_affinity) if timing.cpu_affinity and timing.emulator_cpus == "loop"
+                       else _other_cpus(timing.cpu_affinity))
 
 
 def _other_cpus(loop_cpus) -> tuple[int, ...] | None:

@@ -224,3 +224,21 @@ def test_a_spawned_emulator_runs_on_the_cpus_the_loop_is_not_pinned_to():
         assert os.sched_getaffinity(proc.proc.pid) == {mine[0]}
     finally:
         proc.stop()
+
+
+def test_a_spawned_emulator_may_share_the_loops_cpus():
+    """``loop.timing.emulator_cpus: loop`` puts a spawned emulator on the loop's own CPUs (the
+    default ``others`` on the rest); with no pinning asked, neither is pinned."""
+    from drivers.urls import driver_for
+    from hil.config.experiment_config import read_config
+
+    mine = sorted(os.sched_getaffinity(0))
+    if len(mine) < 2:
+        pytest.skip("one CPU: nothing to pin apart")
+    config = "configs/cylinder-dabsmc-sine.yaml"
+    pin = f"loop.timing.cpu_affinity=[{mine[-1]}]"
+    assert driver_for(read_config(config, sets=[pin])).cpus == tuple(mine[:-1])
+    assert driver_for(read_config(config, sets=[pin, "loop.timing.emulator_cpus=loop"])).cpus == (mine[-1],)
+    assert driver_for(read_config(config, sets=["loop.timing.emulator_cpus=loop"])).cpus is None
+    with pytest.raises(Exception, match="loop.timing.emulator_cpus"):
+        read_config(config, sets=["loop.timing.emulator_cpus=same"])

@@ -103,6 +103,11 @@ class TimingConfig(Strict):
         None, min_length=1, max_length=4096, description="CPUs the loop thread may run on (they must exist on "
         "the machine that runs the loop); null: leave as is"
     )
+    emulator_cpus: Literal["others", "loop"] = Field(
+        "others", description="with cpu_affinity, where a spawned emulator (spawn://, real time) runs: "
+        "others (the CPUs the loop is not pinned to) or loop (the loop's own, so that a stall of a "
+        "virtual CPU holds the loop and the emulator at once, not each on its own)"
+    )
     mlockall: bool = Field(False, description="lock all current and future memory (no page faults)")
     gc_freeze: bool = Field(True, description="gc.freeze() and gc.disable() for the run")
     timer_slack_ns: int | None = Field(

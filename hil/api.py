@@ -35,8 +35,8 @@ from hil.runtime.run_dir import prepare_run_dir
 
 if TYPE_CHECKING:
     from hil.campaign.runner import CampaignResult
-    from hil.campaign.spec import Campaign
-    from hil.results.rundata import RunData
+    from hil.campaign.spec import Campaign, load_campaign
+    from hil.results.rundata import RunData, load_run
 
 #: names imported on first use (campaigns and results pull in matplotlib and the campaign
 #: engine, which ``hil run`` should not wait for): name -> module

@@ -173,13 +173,16 @@ def run_closed_loop(name: str, duration_s: float, sequential: bool) -> dict:
         result["cyclictest"] = {"error": INSTALL_HINT}
     elif sequential:
         result["cyclictest"] = finish_cyclictest(proc)
+    age_s = realtime.process_age_s()  # the run's own set-up: this process ran other variants before
     with tempfile.TemporaryDirectory() as tmp:
         run = api.run(ROOT / "configs" / f"{config}.yaml", Path(tmp) / "run", mode="realtime", duration_s=duration_s,
                       set=sets)
+    startup = run.summary.get("startup_s")
     if proc is not None and not sequential:
         result["cyclictest"] = finish_cyclictest(proc)
     result["run"] = {"exit_reason": run.summary["exit_reason"], "timing": run.summary["timing"],
-                     "metrics": run.summary.get("metrics"), "notes": run.notes, "startup_s": run.summary.get("startup_s")}
+                     "metrics": run.summary.get("metrics"), "notes": run.notes,
+                     "setup_s": None if startup is None or age_s is None else startup - age_s}
     return result
 
 
@@ -192,7 +195,8 @@ def print_closed_loop(res: dict) -> None:
     for note in run["notes"]:
         print(f"   note: {note}")
     print(f"   ended: {run['exit_reason']}; RMSE {1e3 * (run['metrics'] or {}).get('rmse', math.nan):.3f} mm; "
-          f"{t['clock']} clock; command to tick 0 {run['startup_s']} s")
+          f"{t['clock']} clock; api.run to tick 0 "
+          + ("—" if run["setup_s"] is None else f"{run['setup_s']:.2f} s"))
     keys = ("p50", "p99", "max")
     pe = t["period_error_us"]
     # late/10k: the run's overruns (ticks that started more than a period late) and cyclictest's

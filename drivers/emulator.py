@@ -35,6 +35,7 @@ import zmq
 
 from drivers.base import BoardClock, Driver
 from hil.config.rig import load_rig
+from hil.deadline import sleep_then_spin
 from hil.errors import ConfigError, LinkError, ProtocolError
 from hil.network import curve
 from hil.network.threads import threads_started
@@ -351,15 +352,6 @@ class _StreamTransport:
 HOLD_SPIN_NS = 200_000
 
 
-def _hold_until(instant_ns: int) -> None:
-    """Wait until ``instant_ns`` (monotonic): sleep, then spin, so the wait ends on the instant."""
-    left = instant_ns - time.monotonic_ns()
-    if left > HOLD_SPIN_NS:
-        time.sleep((left - HOLD_SPIN_NS) / 1e9)
-    while time.monotonic_ns() < instant_ns:
-        pass
-
-
 def _decode(data: bytes, endpoint: str) -> dict:
     try:
         return unpack(data)
@@ -566,7 +558,7 @@ class EmulatorDriver(Driver):
             raise self._lost(f"no sample within {timeout_s:g} s")
         self._take(*got)
         if self._early and self._sample.sampled_ns is not None:
-            _hold_until(self._sample.sampled_ns)
+            sleep_then_spin(self._sample.sampled_ns, HOLD_SPIN_NS, time.monotonic_ns())  # held until its instant
         return self._sample
 
     def _next_message(self, timeout_s: float) -> tuple[dict, int] | None:

@@ -27,6 +27,7 @@ import collections
 import time
 from typing import Callable, Mapping
 
+from hil.deadline import sleep_then_spin
 from hil.wire.channels import InputSample
 from rigsim.board import VirtualBoard
 from rigsim.server import SPIN_NS, START_LEAD_PERIODS, STREAM_HWM, BoardService
@@ -121,13 +122,7 @@ class InProcessSampleClock:
             raise RuntimeError("the sample clock is not running (start() first)")
         if not self.queue:
             self._take()  # ahead of its instant: the period the latest write answered
-        due = self.queue[0][0]
-        now = self._now()
-        if due - now > self.spin_ns:
-            self._sleep((due - self.spin_ns - now) / 1e9)
-            now = self._now()
-        while now < due:
-            now = self._now()
+        now = sleep_then_spin(self.queue[0][0], self.spin_ns, self._now(), now_ns=self._now, sleep=self._sleep)
         self.catch_up(now)
         return self.queue.popleft()
 

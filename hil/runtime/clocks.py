@@ -45,6 +45,7 @@ from typing import Callable, Iterator, Literal
 import numpy as np
 
 from hil.config.experiment_config import TimingConfig
+from hil.deadline import sleep_then_spin
 from hil.errors import EXIT_INTERRUPTED, LinkError, SafetyError
 from hil.runtime.timing_stats import LoopStats
 
@@ -393,11 +394,7 @@ class RealtimeClock(Clock):
             now = now_ns()
             if self.idle(deadline - self._spin_ns - now):
                 now = now_ns()
-            if deadline - now > self._spin_ns:
-                self._sleep((deadline - self._spin_ns - now) / 1e9)
-                now = now_ns()
-            while now < deadline:
-                now = now_ns()
+            now = sleep_then_spin(deadline, self._spin_ns, now, now_ns=now_ns, sleep=self._sleep)
             late = now - deadline
             if not self._overrun(k, late, now) or self.policy != "skip":
                 break

@@ -31,9 +31,15 @@ def test_load_config_overrides_like_the_command_line():
 
 
 def test_run_read_log_and_dataframe(tmp_path):
+    from hil.runtime.os_realtime import process_age_s
+
     control = f"tcp://127.0.0.1:{free_port()}"
+    age_before = process_age_s()
     result = hil.run(PID, tmp_path / "run", endpoint="inproc://", duration_s=0.5, control=control)
+    age_after = process_age_s()
     assert result.exit_code == 0 and result.summary["ticks"] == 500
+    # the process's age at tick 0: after the call began, before it returned (10 ms resolution)
+    assert age_before - 0.011 <= result.summary["startup_s"] <= age_after + 0.011
     assert result.summary["control"]["endpoint"] == control  # the monitor section is served
     log = hil.read_log(result)
     assert len(log.columns["x"]) == 500 and log.columns["t"][-1] == pytest.approx(0.499)

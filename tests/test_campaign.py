@@ -473,3 +473,43 @@ def test_ctrl_c_stops_the_workers_cleanly(tmp_path):
         assert not log.truncated and len(log) == runs[seed]["ticks"]
     assert runs[3]["exit_reason"] == "not run: the campaign was stopped first"
     assert "--resume" in err
+
+
+def test_a_worker_without_the_clients_files_runs_on_shipped_copies(tmp_path):
+    """The data files a config names (rig.file, reference.path) go with its runs: a worker that
+    does not hold the same contents at the same path runs on copies and says so; the run's
+    config.yaml names the client's files. A worker that holds them runs on them, without a copy."""
+    from hil.campaign.execution import input_files
+    from hil.config.experiment_config import read_config
+
+    client = tmp_path / "client"
+    client.mkdir()
+    rig = client / "my-cylinder.yaml"
+    rig.write_text((ROOT / "configs" / "rigs" / "cylinder.yaml").read_text())
+    table = client / "ref.csv"
+    table.write_text("t,x\n" + "".join(f"{0.05 * i},{0.01 * i}\n" for i in range(8)))
+    cfg_file = client / "run.yaml"
+    cfg_file.write_text(
+        "name: shipped\nseed: 1\nrig: {actuator: cylinder, file: my-cylinder.yaml, load_mass: 9.0}\n"
+        "controller: {kind: pid, gains: {kp: 75.0, ki: 0.1, kd: 3.0}}\n"
+        "reference: {kind: table, path: ref.csv}\n"
+        "loop: {rate_hz: 1000, duration_s: 0.3}\ndriver: {endpoint: 'inproc://', mode: lockstep}\n")
+    cfg = read_config(cfg_file)
+    inputs = input_files(cfg)
+    assert set(inputs) == {str(rig), str(table)}
+
+    def run(name: str):
+        return execute(RunTask(index=0, condition="c", seed=1, config=cfg, run_dir=str(tmp_path / name),
+                               inputs=inputs))
+
+    in_place = run("in-place")
+    assert in_place.record.ok, in_place.record.exit_reason
+    assert not [n for n in in_place.record.notes if "shipped" in n]
+    rig.write_text(rig.read_text().replace("name:", "# edited on this worker\nname:", 1))  # other contents
+    table.unlink()  # not on this worker
+    shipped = run("shipped")
+    assert shipped.record.ok, shipped.record.exit_reason
+    assert sorted(n.split(":")[0] for n in shipped.record.notes if "shipped" in n) == ["reference.path", "rig.file"]
+    assert shipped.record.metrics["rmse"] == in_place.record.metrics["rmse"]  # the client's files, the same run
+    recorded = yaml.safe_load(shipped.files["config.yaml"])
+    assert recorded["rig"]["file"] == str(rig) and recorded["reference"]["path"] == str(table)

@@ -31,12 +31,12 @@ from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import hil
-from hil.config.experiment_config import ExperimentConfig
-from hil.errors import EXIT_INTERRUPTED, HilError
+from hil.config.experiment_config import PATH_KEYS, ExperimentConfig
+from hil.errors import EXIT_INTERRUPTED, ConfigError, HilError
 from hil.runtime.experiment import run_experiment
 
 __all__ = ["RunRecord", "RunTask", "RunOutput", "execute", "record_from_summary", "read_summary", "failure",
-           "EXIT_ERROR", "NOT_RUN", "START_TOPIC", "EMULATOR_ENDPOINTS"]
+           "input_files", "EXIT_ERROR", "NOT_RUN", "START_TOPIC", "EMULATOR_ENDPOINTS"]
 
 #: exit reason of a run the campaign never started (it was stopped first)
 NOT_RUN = "not run: the campaign was stopped first"
@@ -96,7 +96,10 @@ class RunTask:
     client. ``shared_dir``: the run directory as the worker sees it when workers share the
     client's filesystem (files written in place, nothing handed back); None: a local temporary
     directory. ``keep``: the file names handed back (None: all). ``token`` tells this
-    campaign's start announcements from other clients' on a shared cluster.
+    campaign's start announcements from other clients' on a shared cluster. ``inputs``: the data
+    files the config names (``rig.file``, ``reference.path``: path → contents, read by the
+    client, :func:`input_files`); a worker that does not hold the same contents at the same path
+    runs on copies of them.
     """
 
     index: int
@@ -110,6 +113,7 @@ class RunTask:
     stop_event: str | None = None
     token: str = ""
     version: str = hil.__version__
+    inputs: dict[str, bytes] = field(default_factory=dict)
 
 
 @dataclass
@@ -201,17 +205,64 @@ def _refusal(task: RunTask) -> str | None:
     return None
 
 
+def input_files(config: ExperimentConfig) -> dict[str, bytes]:
+    """The data files ``config`` names (``rig.file``, ``reference.path``; absolute in a resolved
+    config), read here, in the client, to go with its runs. Code a config names
+    (``package.module:Name`` or ``file.py:Name``) is not shipped: a worker runs only code
+    installed or present on it."""
+    out: dict[str, bytes] = {}
+    for section, key in PATH_KEYS:
+        value = getattr(getattr(config, section), key, None)
+        if value and value not in out:
+            try:
+                out[value] = Path(value).read_bytes()
+            except OSError as exc:
+                raise ConfigError(f"cannot read {value}: {exc.strerror or exc}", path=f"{section}.{key}") from None
+    return out
+
+
+def _local_inputs(task: RunTask, folder: Path) -> tuple[ExperimentConfig, list[str]]:
+    """The task's config as this worker runs it: each shipped file that this machine does not hold
+    with the same contents at the same path is written to ``folder`` and named there instead.
+    Also a note per copy."""
+    config, notes = task.config, []
+    for i, (section, key) in enumerate(PATH_KEYS):
+        value = getattr(getattr(config, section), key, None)
+        data = task.inputs.get(value) if value else None
+        if data is None:
+            continue
+        here = Path(value)
+        try:
+            if here.is_file() and here.read_bytes() == data:
+                continue
+        except OSError:
+            pass
+        copy = folder / f"{i}-{here.name}"
+        copy.write_bytes(data)
+        sect = getattr(config, section).model_copy(update={key: str(copy)})
+        config = config.model_copy(update={section: sect})
+        notes.append(f"{section}.{key}: ran on the client's {value}, shipped (not on this worker)")
+    return config, notes
+
+
 def _run(task: RunTask, run_dir: Path, stop: _StopWatch | None) -> RunRecord:
     t0 = time.perf_counter()
+    folder = Path(tempfile.mkdtemp(prefix="hil-inputs-")) if task.inputs else None
     try:
-        result = run_experiment(task.config, run_dir, hooks_factory=stop)
+        config, notes = _local_inputs(task, folder) if folder is not None else (task.config, [])
+        # the run's config.yaml and log name the client's files, the ones the run means
+        result = run_experiment(config, run_dir, hooks_factory=stop, recorded=task.config)
         record = record_from_summary(task, result.summary)
+        record.notes.extend(notes)
     except HilError as exc:
         return failure(task, exc.exit_code, f"{type(exc).__name__}: {exc}", time.perf_counter() - t0)
     except Exception as exc:  # a bug in a controller or the runtime must not end the campaign
         run_dir.mkdir(parents=True, exist_ok=True)
         (run_dir / "error.txt").write_text(traceback.format_exc())
         return failure(task, EXIT_ERROR, f"error: {type(exc).__name__}: {exc}", time.perf_counter() - t0)
+    finally:
+        if folder is not None:
+            shutil.rmtree(folder, ignore_errors=True)
     if task.plot:
         record.notes.append(_plot(run_dir, Path(task.run_dir)))
     return record

@@ -31,7 +31,7 @@ from pathlib import Path
 from hil.campaign.aggregate import build_results, write_results
 from hil.campaign.cluster import DEFAULT_RETRIES, Engine, open_engine
 from hil.campaign.dispatch import ending, run_all
-from hil.campaign.execution import RunOutput, RunRecord, RunTask, read_summary, record_from_summary
+from hil.campaign.execution import RunOutput, RunRecord, RunTask, input_files, read_summary, record_from_summary
 from hil.campaign.spec import Campaign, RunSpec, resolve_run_config
 from hil.errors import EXIT_OK, ConfigError
 from hil.config.experiment_config import dump_yaml
@@ -122,9 +122,10 @@ def tasks_for(specs: list[RunSpec], *, shared_dir: str | None = None,
         where = None
         if shared_dir is not None:
             where = str(Path(spec.run_dir).resolve()) if shared_dir == "" else spec.run_dir
-        tasks.append(RunTask(index=spec.index, condition=spec.condition, seed=spec.seed,
-                             config=resolve_run_config(spec.base, spec.overrides), run_dir=spec.run_dir,
-                             plot=spec.plot, shared_dir=where, keep=keep))
+        config = resolve_run_config(spec.base, spec.overrides)
+        tasks.append(RunTask(index=spec.index, condition=spec.condition, seed=spec.seed, config=config,
+                             run_dir=spec.run_dir, plot=spec.plot, shared_dir=where, keep=keep,
+                             inputs=input_files(config)))
     return tasks
 
 

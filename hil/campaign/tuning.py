@@ -35,7 +35,7 @@ import yaml
 
 from hil.campaign.cluster import DEFAULT_RETRIES, open_engine
 from hil.campaign.dispatch import ending, run_all
-from hil.campaign.execution import RunRecord, RunTask
+from hil.campaign.execution import RunRecord, RunTask, input_files
 from hil.campaign.runner import CampaignResult, run_campaign, write_run_files
 from hil.campaign.spec import load_campaign
 from hil.campaign.tuning_space import Space, configure, distribution, load_space
@@ -114,11 +114,12 @@ def _prepare(study, space: Space, start: dict, start_source: str, out: Path, fir
             try:
                 cfg = configure(start, trial.params, space.run_overrides(cond, seed), source=start_source)
                 check_config(cfg)
+                inputs = input_files(cfg)
             except ConfigError as exc:
                 return _Trial(trial, [], f"refused at config load ({cond.name}, seed {seed}): {exc}")
             run_dir = out / "trials" / f"{trial.number:04d}" / cond.name / f"seed-{seed}"
             tasks.append(RunTask(index=first_index + len(tasks), condition=cond.name, seed=seed, config=cfg,
-                                 run_dir=str(run_dir), keep=TRIAL_FILES))
+                                 run_dir=str(run_dir), keep=TRIAL_FILES, inputs=inputs))
     return _Trial(trial, tasks)
 
 

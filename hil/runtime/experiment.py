@@ -119,17 +119,20 @@ def _metrics(cfg: ExperimentConfig, rec: Recorder, reference, u_max: float) -> d
 
 def run_experiment(cfg: ExperimentConfig, run_dir: str | Path, *, parts: Parts | None = None,
                    driver: Driver | None = None, hooks_factory: Callable | None = None,
-                   echo: Callable[[str], None] | None = None) -> RunResult:
+                   echo: Callable[[str], None] | None = None, recorded: ExperimentConfig | None = None) -> RunResult:
     """Run one experiment into ``run_dir``; never raises for run-time faults (see RunResult).
 
     ``parts`` (from :func:`hil.runtime.assembly.assemble`) and ``driver`` may be given to run
     prepared or substitute parts (a test's fake driver); by default both are made from ``cfg``.
     ``hooks_factory(handle)`` returns per-tick hooks (telemetry, remote control:
     :func:`hil.remote.hooks.build_hooks`); without one, a ``monitor`` section is not served.
+    ``recorded``: the config written to ``config.yaml`` and the log (default ``cfg``), when the
+    run uses local copies of the files a client's config names (a campaign worker).
     """
     echo = echo or (lambda s: None)
     run_dir = prepare_run_dir(run_dir, key="run directory")
-    write_run_file(run_dir / "config.yaml", dump_yaml(cfg))
+    recorded = recorded if recorded is not None else cfg
+    write_run_file(run_dir / "config.yaml", dump_yaml(recorded))
     summary: dict[str, Any] = {"name": cfg.name, "version": hil.__version__, "seed": cfg.seed,
                                "mode": cfg.driver.mode, "driver": cfg.driver.kind,
                                "endpoint": cfg.driver.endpoint, "ticks": 0}
@@ -155,7 +158,7 @@ def run_experiment(cfg: ExperimentConfig, run_dir: str | Path, *, parts: Parts |
         recorder = Recorder(n_ticks=parts.n_ticks, output_names=[c.name for c in parts.rig.outputs()],
                             encoder_name=parts.rig.board.encoder.name, truth_keys=truth_keys,
                             ctrl_keys=ctrl_keys, chain=parts.chain)
-        metadata = {"config": dump_yaml(cfg), "version": hil.__version__, "seed": cfg.seed,
+        metadata = {"config": dump_yaml(recorded), "version": hil.__version__, "seed": cfg.seed,
                     "inventory": inv.to_dict()}
         log = RunLog(run_dir / LOG_FILENAME, columns=recorder.columns,
                      timing_columns=("period_error_us", "compute_us"), metadata=metadata,

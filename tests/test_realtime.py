@@ -172,6 +172,14 @@ def test_helper_threads_get_a_real_time_priority_below_the_loop(monkeypatch):
     assert calls[-1][1] == os.SCHED_OTHER  # restored
 
 
+def _thread_name(tid: int) -> str:
+    try:
+        with open(f"/proc/self/task/{tid}/comm") as f:
+            return f.read().strip()
+    except OSError:
+        return ""
+
+
 @linux_only
 def test_a_drivers_io_threads_get_the_loops_priority_and_lose_it_after():
     """The I/O thread that carries every sample to the loop was started with the driver's
@@ -189,6 +197,11 @@ def test_a_drivers_io_threads_get_the_loops_priority_and_lose_it_after():
         sock = ctx.socket(zmq.DEALER)
     try:
         assert started and not set(started) & set(others)
+        # what each had before (a thread another part of this process started meanwhile is in
+        # `started` too, with whatever policy it inherited): restore() puts back exactly that
+        names = {tid: _thread_name(tid) for tid in started}  # named in a failure's message
+        before = {(tid, names[tid]): os.sched_getscheduler(tid) for tid in started}
+        assert any(name.startswith("ZMQbg") for name in names.values())  # the context's own
         with realtime.apply(TimingConfig(**{**NONE, "sched_fifo_priority": 30}), io_threads=started) as rt:
             if not rt.granted["sched_fifo"]:
                 pytest.skip("SCHED_FIFO not permitted here")
@@ -196,7 +209,8 @@ def test_a_drivers_io_threads_get_the_loops_priority_and_lose_it_after():
             for tid in started:
                 assert os.sched_getscheduler(tid) == os.SCHED_FIFO and os.sched_getparam(tid).sched_priority == 30
             assert all(os.sched_getscheduler(tid) == os.SCHED_OTHER for tid in others)
-        assert all(os.sched_getscheduler(tid) == os.SCHED_OTHER for tid in started)
+        assert {(tid, names[tid]): os.sched_getscheduler(tid) for tid in started} == before
+        assert all(policy == os.SCHED_OTHER for (tid, name), policy in before.items() if name.startswith("ZMQbg"))
     finally:
         sock.close(0)
         other_sock.close(0)

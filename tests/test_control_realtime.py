@@ -1,5 +1,6 @@
 """Helper threads stay ordinary when the loop thread is real time: the control server thread,
-ZeroMQ's I/O threads and the CURVE authenticator run SCHED_OTHER, off the loop's pinned CPU."""
+ZeroMQ's I/O threads, the CURVE authenticator and the Foxglove server's threads run SCHED_OTHER,
+off the loop's pinned CPU."""
 
 from __future__ import annotations
 
@@ -86,3 +87,24 @@ def test_helper_threads_started_from_a_realtime_loop_thread_are_ordinary(tmp_pat
 def test_an_ordinary_caller_is_left_as_it_is():
     seen = call_in_ordinary_thread(lambda: (os.sched_getscheduler(0), os.sched_getaffinity(0)))
     assert seen == (os.SCHED_OTHER, os.sched_getaffinity(0))
+
+
+def test_the_foxglove_servers_threads_started_from_a_realtime_loop_thread_are_ordinary():
+    """A run builds its hooks in the loop's thread, already SCHED_FIFO and pinned: the Foxglove
+    server's threads (its websocket runtime) must not inherit either."""
+    pytest.importorskip("foxglove")
+    from hil.remote.foxglove_server import FoxgloveServer
+
+    if (os.cpu_count() or 1) < 2 or len(os.sched_getaffinity(0)) < 2:
+        pytest.skip("needs two CPUs")
+    before = task_ids()
+    server, loop_tid = in_loop_thread(lambda: FoxgloveServer("127.0.0.1", 0, columns=["x", "u"], dt=0.001))
+    try:
+        helpers = task_ids() - before - {loop_tid}
+        names = {tid: comm(tid) for tid in helpers}
+        assert helpers, "the server started no thread"
+        for tid, name in names.items():
+            assert os.sched_getscheduler(tid) == os.SCHED_OTHER, name
+            assert 0 not in os.sched_getaffinity(tid), name  # off the loop's CPU
+    finally:
+        server.close()

@@ -40,6 +40,7 @@ import time
 from typing import Any, Sequence
 
 from hil.errors import ConfigError
+from hil.network.threads import call_in_ordinary_thread
 from hil.log.layout import (
     EVENT_SCHEMA,
     EVENT_SCHEMA_NAME,
@@ -108,8 +109,12 @@ class FoxgloveServer:
         self.parameter_refusals = 0
         capabilities = [Capability.Parameters] if live is not None else []
         try:
-            self._server = fg.start_server(name=name, host=host, port=port, capabilities=capabilities,
-                                           server_listener=_listener(self), context=self._context)
+            # the server's threads inherit the policy and CPUs of the thread that starts them, and
+            # a run builds its hooks in the loop's thread, already SCHED_FIFO and pinned: started
+            # from an ordinary thread they cannot compete with the loop (hil.network.threads)
+            self._server = call_in_ordinary_thread(lambda: fg.start_server(
+                name=name, host=host, port=port, capabilities=capabilities,
+                server_listener=_listener(self), context=self._context))
         except Exception as exc:  # a busy port, an address this machine does not have
             raise ConfigError(f"cannot serve Foxglove on {host}:{port}: {exc}", path="monitor.foxglove") from None
         self.host = host

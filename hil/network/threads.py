@@ -2,8 +2,8 @@
 
 The loop thread may run under ``SCHED_FIFO`` and be pinned to CPUs (``loop.timing``). Threads
 inherit both from the thread that creates them, so every helper (ZeroMQ's I/O thread, the CURVE
-authenticator, the control server, the Foxglove server's threads) is created in, or demotes itself to, ordinary scheduling
-(``SCHED_OTHER``) and moves off the loop's CPUs when others exist.
+authenticator, the control server, the Foxglove server's threads) is created in, or demotes
+itself to, ordinary scheduling (``SCHED_OTHER``) and moves off the loop's CPUs when others exist.
 """
 
 from __future__ import annotations

@@ -54,8 +54,15 @@ def driver_for(cfg: ExperimentConfig) -> Driver:
     fifo = timing.sched_fifo_priority
     return make_driver(cfg.driver, rig_path=cfg.rig_path(), rig_overrides=cfg.rig_overrides(), seed=cfg.seed,
                        truth=cfg.log.truth, board_priority=None if fifo is None else min(fifo + 1, 99),
-                       board_cpus=tuple(timing.cpu_affinity) if timing.cpu_affinity and timing.emulator_cpus == "loop"
-                       else _other_cpus(timing.cpu_affinity))
+                       board_cpus=_emulator_cpus(timing))
+
+
+def _emulator_cpus(timing) -> tuple[int, ...] | None:
+    """Where a spawned emulator runs: the loop's CPUs (``emulator_cpus: loop``) or the others,
+    when the loop is pinned; None (not pinned) otherwise."""
+    if timing.cpu_affinity and timing.emulator_cpus == "loop":
+        return tuple(timing.cpu_affinity)
+    return _other_cpus(timing.cpu_affinity)
 
 
 def _other_cpus(loop_cpus) -> tuple[int, ...] | None:

@@ -205,19 +205,29 @@ def _refusal(task: RunTask) -> str | None:
     return None
 
 
-def input_files(config: ExperimentConfig) -> dict[str, bytes]:
+def _named_files(config: ExperimentConfig):
+    """(section, key, path) of each data file ``config`` names (:data:`PATH_KEYS`), in order."""
+    for i, (section, key) in enumerate(PATH_KEYS):
+        value = getattr(getattr(config, section), key, None)
+        if value:
+            yield i, section, key, value
+
+
+def input_files(config: ExperimentConfig, read: dict[str, bytes] | None = None) -> dict[str, bytes]:
     """The data files ``config`` names (``rig.file``, ``reference.path``; absolute in a resolved
-    config), read here, in the client, to go with its runs. Code a config names
+    config), read here, in the client, to go with its runs; ``read`` keeps what was read for the
+    next config of the same campaign (each file read once). Code a config names
     (``package.module:Name`` or ``file.py:Name``) is not shipped: a worker runs only code
     installed or present on it."""
+    read = {} if read is None else read
     out: dict[str, bytes] = {}
-    for section, key in PATH_KEYS:
-        value = getattr(getattr(config, section), key, None)
-        if value and value not in out:
+    for _, section, key, value in _named_files(config):
+        if value not in read:
             try:
-                out[value] = Path(value).read_bytes()
+                read[value] = Path(value).read_bytes()
             except OSError as exc:
                 raise ConfigError(f"cannot read {value}: {exc.strerror or exc}", path=f"{section}.{key}") from None
+        out[value] = read[value]
     return out
 
 
@@ -226,9 +236,8 @@ def _local_inputs(task: RunTask, folder: Path) -> tuple[ExperimentConfig, list[s
     with the same contents at the same path is written to ``folder`` and named there instead.
     Also a note per copy."""
     config, notes = task.config, []
-    for i, (section, key) in enumerate(PATH_KEYS):
-        value = getattr(getattr(config, section), key, None)
-        data = task.inputs.get(value) if value else None
+    for i, section, key, value in _named_files(task.config):
+        data = task.inputs.get(value)
         if data is None:
             continue
         here = Path(value)

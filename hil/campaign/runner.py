@@ -118,6 +118,7 @@ def tasks_for(specs: list[RunSpec], *, shared_dir: str | None = None,
     needs no campaign or config file. ``shared_dir``: where the workers see the client's
     ``--out`` ("" for the same path; None when they do not share it)."""
     tasks = []
+    read: dict[str, bytes] = {}  # the data files the configs name, each read once
     for spec in specs:
         where = None
         if shared_dir is not None:
@@ -125,7 +126,7 @@ def tasks_for(specs: list[RunSpec], *, shared_dir: str | None = None,
         config = resolve_run_config(spec.base, spec.overrides)
         tasks.append(RunTask(index=spec.index, condition=spec.condition, seed=spec.seed, config=config,
                              run_dir=spec.run_dir, plot=spec.plot, shared_dir=where, keep=keep,
-                             inputs=input_files(config)))
+                             inputs=input_files(config, read)))
     return tasks
 
 

@@ -109,12 +109,13 @@ def _prepare(study, space: Space, start: dict, start_source: str, out: Path, fir
     dists = {k: distribution(p) for k, p in space.spec.parameters.items()}
     trial = study.ask(dists)
     tasks = []
+    read: dict[str, bytes] = {}  # the data files the configs name, each read once
     for cond in space.spec.conditions:
         for seed in space.seeds:
             try:
                 cfg = configure(start, trial.params, space.run_overrides(cond, seed), source=start_source)
                 check_config(cfg)
-                inputs = input_files(cfg)
+                inputs = input_files(cfg, read)
             except ConfigError as exc:
                 return _Trial(trial, [], f"refused at config load ({cond.name}, seed {seed}): {exc}")
             run_dir = out / "trials" / f"{trial.number:04d}" / cond.name / f"seed-{seed}"

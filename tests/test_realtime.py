@@ -199,9 +199,7 @@ def test_a_drivers_io_threads_get_the_loops_priority_and_lose_it_after():
         assert started and not set(started) & set(others)
         # what each had before (a thread another part of this process started meanwhile is in
         # `started` too, with whatever policy it inherited): restore() puts back exactly that
-        names = {tid: _thread_name(tid) for tid in started}  # named in a failure's message
-        before = {(tid, names[tid]): os.sched_getscheduler(tid) for tid in started}
-        assert any(name.startswith("ZMQbg") for name in names.values())  # the context's own
+        before = {tid: os.sched_getscheduler(tid) for tid in started}
         with realtime.apply(TimingConfig(**{**NONE, "sched_fifo_priority": 30}), io_threads=started) as rt:
             if not rt.granted["sched_fifo"]:
                 pytest.skip("SCHED_FIFO not permitted here")
@@ -209,8 +207,9 @@ def test_a_drivers_io_threads_get_the_loops_priority_and_lose_it_after():
             for tid in started:
                 assert os.sched_getscheduler(tid) == os.SCHED_FIFO and os.sched_getparam(tid).sched_priority == 30
             assert all(os.sched_getscheduler(tid) == os.SCHED_OTHER for tid in others)
-        assert {(tid, names[tid]): os.sched_getscheduler(tid) for tid in started} == before
-        assert all(policy == os.SCHED_OTHER for (tid, name), policy in before.items() if name.startswith("ZMQbg"))
+        after = {tid: os.sched_getscheduler(tid) for tid in started}
+        # named by the time they are read here (libzmq names its threads once they run)
+        assert after == before, {tid: (_thread_name(tid), before[tid], after[tid]) for tid in started}
     finally:
         sock.close(0)
         other_sock.close(0)

@@ -27,6 +27,8 @@ Closed-loop variants:
   dabsmc-inproc-rt  dabsmc-inproc with SCHED_FIFO 80                 vs cyclictest -p 80 -m
   dabsmc-pinned  DAB-SMC, loop pinned to the last CPU, rigsim to the others  vs cyclictest (not run unless named)
   dabsmc-shared-cpu  DAB-SMC, loop and rigsim both on the last CPU        vs cyclictest (not run unless named)
+  dabsmc-skip, dabsmc-inproc-skip  dabsmc, dabsmc-inproc with overrun_policy 'skip': a late tick
+              controls the newest sample, as cyclictest skips missed periods  (not run unless named)
 
 Clock variants:
   sleep-only  spin 0, no process options           vs cyclictest (SCHED_OTHER)
@@ -92,6 +94,12 @@ CLOSED_LOOP = {
     "dabsmc-inproc-rt": ("cylinder-dabsmc-sine", {"driver.endpoint": "inproc://",
                                                   "loop.timing.sched_fifo_priority": RT_PRIORITY,
                                                   "loop.timing.mlockall": True}, True),
+    # policy 'skip': after a stall the loop controls the newest sample and passes over the queued
+    # ones (their estimators and controller states still step), as cyclictest skips its missed
+    # periods: one late tick per stall (not run unless named)
+    "dabsmc-skip": ("cylinder-dabsmc-sine", {"loop.timing.overrun_policy": "skip"}, False),
+    "dabsmc-inproc-skip": ("cylinder-dabsmc-sine", {"driver.endpoint": "inproc://",
+                                                    "loop.timing.overrun_policy": "skip"}, False),
     # the loop on the last CPU it may use, the spawned emulator on the others (not run unless named)
     "dabsmc-pinned": ("cylinder-dabsmc-sine", {"loop.timing.cpu_affinity": [max(os.sched_getaffinity(0))]}, False),
     # the loop and the spawned emulator both on the last CPU (a vCPU's stall holds both at once)
@@ -189,7 +197,8 @@ def run_closed_loop(name: str, duration_s: float, sequential: bool) -> dict:
 def print_closed_loop(res: dict) -> None:
     run = res["run"]
     t = run["timing"]
-    ticks = t["ticks"] or 1
+    # per 10 000 of the board's periods: the ticks run and those skipped (policy 'skip', lost samples)
+    ticks = (t["ticks"] + (t.get("skipped") or 0)) or 1
     ct = res["cyclictest"]
     print(f"\n== {res['variant']}: {res['config']}, real time, {res['ticks']} ticks, {res['mode']} with cyclictest ==")
     for note in run["notes"]:
@@ -210,6 +219,9 @@ def print_closed_loop(res: dict) -> None:
     if send:  # rigsim stamps when it sent each sample: the board's share of the lateness
         print(f"   {'  of which the board sent late':<28}" + "".join(f"{fmt(send[k]):>10}" for k in keys)
               + f"{'':>10}{1e4 * t['overrun_runs_board'] / ticks:10.1f}   (runs begun by the board)")
+    if t.get("skipped"):
+        print(f"   {'  samples passed over':<28}" + f"{'':>30}{1e4 * t['skipped'] / ticks:10.1f}"
+              + f"   (not controlled: policy 'skip', or lost: {t.get('lost_samples', 0)})")
     if "error" in ct:
         print(f"   cyclictest: {ct['error']}")
     else:

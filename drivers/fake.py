@@ -74,7 +74,8 @@ class FakeDriver(Driver):
         self.writes: list[tuple[int, dict[str, float]]] = []
         self.safe_calls = 0
         self.refused = 0
-        self.tick = 0
+        self.tick = 0  # the sample the next write answers
+        self._stream = 0  # board pacing: the next sample the stream hands out
         self.closed = False
         self._sample: InputSample | None = None
 
@@ -123,7 +124,7 @@ class FakeDriver(Driver):
         """Board pacing: the next sample's scheduled instant has come (lost ones never do)."""
         if not self.board_paced or self._t0_ns is None:
             return False
-        tick = self.tick
+        tick = self._stream
         while tick in self.lose:
             tick += 1
         due, sent = self._instants(tick)
@@ -142,12 +143,14 @@ class FakeDriver(Driver):
             return super().next_sample(timeout_s, newest=newest)
         if self._t0_ns is None:
             self.start()
-        while self.tick in self.lose:
-            self.tick += 1
-        due, sent = self._instants(self.tick)
+        while self._stream in self.lose:
+            self._stream += 1
+        due, sent = self._instants(self._stream)
         now = self._now()
         if (sent or due) > now:
             self._sleep(((sent or due) - now) / 1e9)
+        self.tick = self._stream  # a sample the host passes over gets no write: the stream goes on
+        self._stream += 1
         s = self._script(self.tick, self.outputs)
         self._sample = dataclasses.replace(s, sampled_ns=due, sent_ns=sent)
         self.link.replies += 1

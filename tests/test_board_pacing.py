@@ -137,3 +137,55 @@ def test_count_keeps_every_tick_and_measures_the_backlog():
     assert s["ticks"] == 200 and s["skipped"] == 0
     # ticks 51..54 start 4.0, 3.1, 2.2, 1.3 ms late as the queue is worked off; 55 is 0.4 ms late
     assert s["overruns"] == 4 and math.isclose(s["worst_late_us"], 4_000, rel_tol=1e-9)
+
+
+def _paced_loop(config: str, policy: str, stall_at: int | None, *, pass_over: bool = True):
+    """A real signal chain, reference and controller (``config``'s) closed on the fake board,
+    paced by its samples on a scripted clock: every tick works 0.1 ms, tick ``stall_at`` 5 ms."""
+    from hil.runtime.assembly import assemble, load_experiment
+    from hil.runtime.loop import Loop
+    from hil.runtime.recorder import Recorder
+
+    ft = FakeTime()
+    p = assemble(load_experiment(config, overrides={"driver.endpoint": "inproc://"}))
+    drv = FakeDriver.for_rig(p.rig, lambda t: (0.02 * math.sin(2 * math.pi * t), 3.6e5, 3.4e5), board_paced=True,
+                             metres_per_rad=1 / p.truth.coordinate_scale, now_ns=ft.now, sleep=ft.sleep)
+    drv.open()
+    c = BoardPacedClock(drv, p.dt, TimingConfig(overrun_policy=policy), now_ns=ft.now)
+    rec = Recorder(n_ticks=150, output_names=[o.name for o in p.rig.outputs()], encoder_name="encoder",
+                   truth_keys=[], ctrl_keys=list(p.controller.internals()), chain=p.chain)
+    loop = Loop(driver=drv, clock=c, chain=p.chain, reference=p.reference, controller=p.controller,
+                actuation=p.actuation, limits=p.limits, recorder=rec, n_ticks=150, dt=p.dt, u_max=p.ctx.u_max)
+    if not pass_over:
+        c.on_skipped = None  # how 'skip' was before: the samples passed over reached nothing
+    ran = []
+    body = loop.tick
+
+    def tick(k: int) -> None:
+        ran.append(k)
+        body(k)
+        ft.work(5 * MS if k == stall_at else 100 * US)
+
+    loop.tick = tick
+    drv.start()
+    outcome = loop.run()
+    assert outcome.exit_reason == "completed", outcome.exit_reason
+    return ran, c.summary(), dict(drv.writes), p.controller.internals()
+
+
+@pytest.mark.parametrize("config", ["configs/cylinder-pid-sine.yaml", "configs/cylinder-dabsmc-sine.yaml"])
+def test_skip_passes_over_stale_samples_yet_estimators_and_controller_see_every_one(config):
+    """After a 5 ms stall, 'skip' controls the newest sample at once (one late tick, where 'count'
+    runs four late ones back to back); the samples passed over still went through the regressions
+    and the controller, so from then on the run writes, bit for bit, what 'count' writes."""
+    ran_c, s_c, out_c, ctrl_c = _paced_loop(config, "count", stall_at=50)
+    ran_s, s_s, out_s, ctrl_s = _paced_loop(config, "skip", stall_at=50)
+    assert ran_c == list(range(150)) and s_c["overruns"] == 4
+    assert ran_s == [k for k in range(150) if k not in (51, 52, 53, 54)]
+    assert s_s["overruns"] == 1 and s_s["skipped"] == 4 and s_s["ticks"] == 146
+    assert sorted(out_s) == ran_s
+    assert all(out_s[k] == out_c[k] for k in ran_s) and ctrl_s == ctrl_c
+    # without passing them over, the regressions take the 5 ms gap for one period and the
+    # controller's states miss four steps: it ends somewhere else
+    _, _, out_gap, ctrl_gap = _paced_loop(config, "skip", stall_at=50, pass_over=False)
+    assert out_gap[50] == out_c[50] and ctrl_gap != ctrl_c

@@ -118,6 +118,9 @@ class Clock(abc.ABC):
         self.arrival_ns = 0  # board pacing: when the current tick's sample arrived (0: not known)
         #: more statistics to bin in the slack before a tick (the loop's stage times)
         self.also_fold: Callable[[], None] | None = None
+        #: board pacing, policy 'skip': called with (k, sample) for each sample passed over, so
+        #: the loop can keep its estimators and controller on the board's sample clock
+        self.on_skipped: Callable[[int, object], None] | None = None
 
     def start(self) -> None:
         """Take t0 (the deadline of tick 0) now; resets nothing else."""
@@ -284,7 +287,8 @@ class BoardPacedClock(Clock):
     Overrun policies (overrun: period error > threshold):
 
     - ``count``: the late tick runs; the samples that queued meanwhile run next, back to back.
-    - ``skip``: a late tick jumps to the newest sample already queued (the older ones are skipped).
+    - ``skip``: a late tick jumps to the newest sample already queued; the older ones are not
+      controlled, but still pass through :attr:`on_skipped` (the loop's estimators and controller).
     - ``stop`` (default): like count, but ``max_consecutive_overruns`` in a row raise
       :class:`OverrunError`.
 
@@ -316,16 +320,9 @@ class BoardPacedClock(Clock):
         self.arrival_ns = now = self._now()
         late = now - sample.sampled_ns if sample.sampled_ns is not None else 0
         self._book_send(sample)
-        lost = sample.tick - self.next_tick  # samples that never arrived
-        if lost > 0:
-            self.lost += lost
-            if self.lost > self.config.lost_samples_budget:
-                self._end_ns = now
-                raise LinkError(f"the board's stream lost {self.lost} samples (more than "
-                                f"loop.timing.lost_samples_budget = {self.config.lost_samples_budget}); "
-                                f"the last gap was before sample {sample.tick}", endpoint=self.driver.endpoint)
+        self._count_lost(sample.tick - self.next_tick, sample.tick, now)
         if self._overrun(sample.tick, late, now) and self.policy == "skip" and self.driver.pending():
-            sample = self.driver.next_sample(0.0, newest=True)  # the queued ones are skipped
+            sample = self._skip_to_newest(sample, limit)
             now = self._now()
             late = now - sample.sampled_ns if sample.sampled_ns is not None else 0
             self._book_send(sample)
@@ -337,6 +334,31 @@ class BoardPacedClock(Clock):
         self._expect_ns = (sample.sampled_ns or now) + self.period_ns
         self._started(k, late, now)
         return k
+
+    def _count_lost(self, lost: int, tick: int, now: int) -> None:
+        """``lost`` samples never arrived before sample ``tick``; past the budget, a link failure."""
+        if lost <= 0:
+            return
+        self.lost += lost
+        if self.lost > self.config.lost_samples_budget:
+            self._end_ns = now
+            raise LinkError(f"the board's stream lost {self.lost} samples (more than "
+                            f"loop.timing.lost_samples_budget = {self.config.lost_samples_budget}); "
+                            f"the last gap was before sample {tick}", endpoint=self.driver.endpoint)
+
+    def _skip_to_newest(self, sample, limit: int | None):
+        """Policy 'skip': pass over the queued samples to the newest one and return it. Each one
+        passed over goes to :attr:`on_skipped` first, oldest first: its control is not run, but
+        the loop's estimators (regressions over the last n samples, taken one period apart) and
+        the controller's states (integrals, observers, stepped by one period per sample) still
+        see it, as they would have under 'count'."""
+        while self.driver.pending() and (limit is None or sample.tick + 1 < limit):
+            if self.on_skipped is not None:
+                self.on_skipped(sample.tick, sample)
+            prev = sample.tick
+            sample = self.driver.next_sample(0.0)
+            self._count_lost(sample.tick - prev - 1, sample.tick, self._now())
+        return sample
 
     def _book_send(self, sample) -> None:
         """Note how late the board sent ``sample`` (when it says), for the summary and for telling

@@ -52,6 +52,7 @@ class Loop:
         #: the time of each stage of each tick (:data:`hil.runtime.timing_stats.STAGES`)
         self.stage_times = StageTimes()
         clock.also_fold = self.stage_times.fold
+        clock.on_skipped = self.pass_over
         self.chain = chain
         self.reference = reference
         self.controller = controller
@@ -124,6 +125,19 @@ class Loop:
             hook(k, self.recorder)
         c9 = now()
         self.stage_times.add((self.clock.arrival_ns or c0, c0, c1, c2, c3, c4, c5, c6, c7, c8, c9))
+
+    def pass_over(self, k: int, sample) -> None:
+        """Sample ``k``, which the clock passes over (policy 'skip', after a stall): it goes
+        through the signal chain, the safety limits and the controller, so the regressions, the
+        integrals and the observers keep one step per board sample, but nothing is actuated,
+        written or logged for it, and it is not counted as a tick run."""
+        meas = self.chain.measure(sample, k * self.dt)
+        ref = self.reference.at(self.reference_time(k))
+        if self._paused_at is not None:
+            ref = Reference(ref.x, 0.0, 0.0, 0.0)
+        u = self.controller.update(meas, ref)
+        self.controller.saturated(u if not (u > self.u_max or u < -self.u_max) else math.copysign(self.u_max, u))
+        self.limits.check(k, meas.x, meas.p1, meas.p2, u)
 
     def warm_up(self, sample, rounds: int = 3) -> None:
         """Run every stage of a tick on ``sample`` (nothing written to the board, nothing logged),

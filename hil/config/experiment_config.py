@@ -80,7 +80,8 @@ class TimingConfig(Strict):
     overrun_policy: OverrunPolicy = Field(
         "stop",
         description="stop: end the run (outputs safe, exit 4) after max_consecutive_overruns late "
-        "ticks in a row; count: run late ticks, keep the schedule; skip: drop missed ticks",
+        "ticks in a row; count: run late ticks, keep the schedule; skip: control the newest sample; "
+        "the missed ones still step the estimators and the controller (board pacing)",
     )
     max_consecutive_overruns: int = Field(
         20, ge=1, le=10**9, description="consecutive overruns that end the run under policy 'stop'"

@@ -27,8 +27,9 @@ Closed-loop variants:
   dabsmc-inproc-rt  dabsmc-inproc with SCHED_FIFO 80                 vs cyclictest -p 80 -m
   dabsmc-pinned  DAB-SMC, loop pinned to the last CPU, rigsim to the others  vs cyclictest (not run unless named)
   dabsmc-shared-cpu  DAB-SMC, loop and rigsim both on the last CPU        vs cyclictest (not run unless named)
-  dabsmc-skip, dabsmc-inproc-skip  dabsmc, dabsmc-inproc with overrun_policy 'skip': a late tick
-              controls the newest sample, as cyclictest skips missed periods  (not run unless named)
+  dabsmc-count, dabsmc-inproc-count  dabsmc, dabsmc-inproc with overrun_policy 'count': after a
+              stall the queued samples run back to back, late, where the default goes on to the
+              newest (as cyclictest skips its missed periods)  (not run unless named)
 
 Clock variants:
   sleep-only  spin 0, no process options           vs cyclictest (SCHED_OTHER)
@@ -94,12 +95,11 @@ CLOSED_LOOP = {
     "dabsmc-inproc-rt": ("cylinder-dabsmc-sine", {"driver.endpoint": "inproc://",
                                                   "loop.timing.sched_fifo_priority": RT_PRIORITY,
                                                   "loop.timing.mlockall": True}, True),
-    # policy 'skip': after a stall the loop controls the newest sample and passes over the queued
-    # ones (their estimators and controller states still step), as cyclictest skips its missed
-    # periods: one late tick per stall (not run unless named)
-    "dabsmc-skip": ("cylinder-dabsmc-sine", {"loop.timing.overrun_policy": "skip"}, False),
-    "dabsmc-inproc-skip": ("cylinder-dabsmc-sine", {"driver.endpoint": "inproc://",
-                                                    "loop.timing.overrun_policy": "skip"}, False),
+    # policy 'count' (the default 'stop' without its bound ran so before it went on to the newest
+    # sample): after a stall the queued samples run back to back, late (not run unless named)
+    "dabsmc-count": ("cylinder-dabsmc-sine", {"loop.timing.overrun_policy": "count"}, False),
+    "dabsmc-inproc-count": ("cylinder-dabsmc-sine", {"driver.endpoint": "inproc://",
+                                                     "loop.timing.overrun_policy": "count"}, False),
     # the loop on the last CPU it may use, the spawned emulator on the others (not run unless named)
     "dabsmc-pinned": ("cylinder-dabsmc-sine", {"loop.timing.cpu_affinity": [max(os.sched_getaffinity(0))]}, False),
     # the loop and the spawned emulator both on the last CPU (a vCPU's stall holds both at once)

@@ -114,16 +114,36 @@ def test_a_lost_sample_skips_its_tick_and_the_budget_ends_the_run_as_a_link_fail
 def test_a_slow_host_is_stopped_by_the_default_policy_naming_the_ticks():
     ft = FakeTime()
     drv = board(ft)
-    c = clock(ft, drv)  # defaults: stop after 20 overruns in a row
+    c = clock(ft, drv)  # defaults: stop after 20 periods missed in a row
+    ran = []
     with pytest.raises(OverrunError) as err:
         for k in c.ticks(1000):
+            ran.append(k)
             if k >= 100:
-                ft.work(1_500 * US)  # from tick 100 on, each tick takes 1.5 periods: lateness grows
+                ft.work(1_500 * US)  # from tick 100 on, each tick takes 1.5 periods
             drv.write({"valve1/command_v": 5.0})
     e = err.value
-    # tick 101 starts 0.5 ms late, 102 exactly one period (not beyond it), 103 on more than one
-    assert (e.first_tick, e.tick, e.consecutive) == (103, 122, 20)
-    assert "ticks 103–122 (20 in a row)" in str(e)
+    # from sample 101 on, each is due while the tick before is still running; every third one
+    # is more than a period late and passed over for the newest (103, 106, ...)
+    assert (e.first_tick, e.tick, e.consecutive) == (101, 120, 20)
+    assert "ticks 101–120 missed 20 periods" in str(e)
+    assert ran[100:] == [100, 101, 102, 104, 105, 107, 108, 110, 111, 113, 114, 116, 117, 119]
+
+
+def test_stop_controls_the_newest_sample_after_a_stall_and_goes_on():
+    ft = FakeTime()
+    drv = board(ft)
+    c = clock(ft, drv)  # the default policy
+    ran = []
+    for k in c.ticks(200):
+        ran.append(k)
+        ft.work(5 * MS if k == 50 else 100 * US)  # one 5 ms stall: less than 20 periods
+        drv.write({"valve1/command_v": 5.0})
+    s = c.summary()
+    # sample 51 is 4 ms late: it and 52-54 are passed over, 55 (0.1 ms late) is controlled
+    assert ran == [k for k in range(200) if k not in (51, 52, 53, 54)]
+    assert s["overruns"] == 1 and s["skipped"] == 4 and s["overrun_runs"] == 1
+    assert [t for t, _ in drv.writes] == ran
 
 
 def test_count_keeps_every_tick_and_measures_the_backlog():

@@ -207,7 +207,7 @@ def test_skip_past_the_end_stops_without_running_extra_ticks():
     assert ft.t < clock.t0_ns + 9 * MS  # did not wait for tick 9
 
 
-def test_stop_raises_after_n_consecutive_overruns():
+def test_stop_raises_after_n_periods_missed_in_a_row():
     ft = FakeTime()
     clock = rt_clock(ft, spin_us=0, overrun_policy="stop", max_consecutive_overruns=3)
     seen = []
@@ -215,25 +215,40 @@ def test_stop_raises_after_n_consecutive_overruns():
         for k in clock.ticks(20):
             seen.append(k)
             ft.work(4_500 * US if k == 5 else 0)
-    # tick 5 ends at t0 + 9.5 ms: ticks 6 and 7 run 3.5 and 2.5 ms late; tick 8, 1.5 ms late,
-    # is the third overrun in a row and is not run
-    assert seen == [0, 1, 2, 3, 4, 5, 6, 7]
+    # tick 5 ends at t0 + 9.5 ms: tick 6 is 3.5 ms late and not run, the deadlines of 7-9 have
+    # passed too: four periods missed in a row, three allowed
+    assert seen == [0, 1, 2, 3, 4, 5]
     err = info.value
     assert isinstance(err, SafetyError)
-    assert (err.tick, err.consecutive, err.late_us) == (8, 3, 1500.0)
+    assert (err.first_tick, err.tick, err.consecutive, err.late_us) == (6, 9, 4, 500.0)
     assert (err.threshold_us, err.period_us) == (1000.0, 1000.0)
-    assert "ticks 6–8 (3 in a row)" in str(err) and "1500 µs" in str(err)
+    assert "ticks 6–9 missed 4 periods" in str(err) and "computed for 4500 µs" in str(err)
 
 
-def test_stop_ignores_overruns_that_are_not_consecutive():
+def test_stop_goes_on_to_the_next_deadline_after_a_stall_shorter_than_the_bound():
     ft = FakeTime()
     clock = rt_clock(ft, spin_us=0, overrun_policy="stop", max_consecutive_overruns=3)
-    # each stall makes two late ticks (2.5 ms and 1.5 ms late), then one on time
-    run_script(clock, ft, 30, {5: 3_500 * US, 15: 3_500 * US, 25: 3_500 * US})
-    assert clock.stats.overruns == 6
-    assert clock.stats.max_consecutive_overruns == 2
+    # each stall ends 2.5 ms after its tick's deadline: the next tick (1.5 ms late) is not run,
+    # the one after it passed over, the third is on time: two periods missed, then one kept
+    seen = [k for k, _ in run_script(clock, ft, 30, {5: 2_500 * US, 15: 2_500 * US, 25: 2_500 * US})]
+    assert seen == [k for k in range(30) if k not in (6, 7, 16, 17, 26, 27)]
+    assert clock.stats.overruns == 3 and clock.stats.skipped == 6
     # three stalls: three runs of late ticks, the unit cyclictest counts late wake-ups in
     assert clock.stats.overrun_runs == 3 and clock.summary()["overrun_runs"] == 3
+
+
+def test_stop_ends_a_loop_whose_ticks_take_longer_than_the_period():
+    ft = FakeTime()
+    clock = rt_clock(ft, spin_us=0, overrun_policy="stop", max_consecutive_overruns=20)
+    with pytest.raises(OverrunError) as info:
+        for k in clock.ticks(1000):
+            ft.work(1_500 * US if k >= 100 else 0)
+    # from 101 on, four deadlines in five are missed (due while the tick before is still running,
+    # late, or passed over); the fifth (105, 110, ...), skipped to, starts on time, but the next is
+    # missed again: no two kept in a row, so the run of 20 missed goes on to tick 124
+    err = info.value
+    assert (err.first_tick, err.tick, err.consecutive) == (101, 124, 20)
+    assert "ticks 101–124 missed 20 periods" in str(err)
 
 
 def test_compute_overrun_counted_separately():

@@ -4,7 +4,7 @@ loop's process, and against the virtual board on a pty: each run completes and t
 stopped by the overrun policy with exit 4 and a complete log, never by a position limit.
 
 The loop asks for SCHED_FIFO (and a spawned or started emulator runs one step above it), as a
-lab rig's real-time host would, and stops for overruns only after 100 late ticks in a row; where
+lab rig's real-time host would, and stops for overruns only after 100 missed periods; where
 this machine refuses SCHED_FIFO, a clean stop by the overrun policy is the accepted outcome, not a
 pass of the tracking check.
 """
@@ -26,10 +26,10 @@ from hil.log import read_log
 ROOT = Path(__file__).resolve().parent.parent
 DURATION = "5"
 FIFO = ["--set", "loop.timing.sched_fifo_priority=50",
-        # one stall of the machine (a shared CI host, another VM) of D ms is followed by about D
-        # late ticks while the loop catches up on the queued samples: the default of 20 in a row
-        # stops at a 20 ms stall, which these tests of tracking are not about (bench/ measures
-        # lateness). A run still stops, and fails here, if the host cannot keep up for 0.1 s.
+        # one stall of the machine (a shared CI host, another VM) of D ms misses about D periods
+        # (the late tick and the samples passed over after it): the default of 20 stops at a
+        # 20 ms stall, which these tests of tracking are not about (bench/ measures lateness). A
+        # run still stops, and fails here, if the host cannot keep up for 0.1 s.
         "--set", "loop.timing.max_consecutive_overruns=100"]
 
 
@@ -81,8 +81,10 @@ def test_real_time_with_the_emulator_in_process_tracks_like_lockstep(name, locks
     r, s = hil_run(name, "--mode", "realtime", "--endpoint", "inproc://", *FIFO, "--out", str(tmp_path / "rt"))
     check_run(r, s, lockstep_rmse[name])
     assert s["link"]["stream"] == "in-process" and s["link"]["dropped"] == 0
-    # the board's clock is this process's: each tick's sample was taken on its instant
-    assert s["timing"]["ticks"] == int(float(DURATION) * 1000) and s["timing"]["lost_samples"] == 0
+    # the board's clock is this process's: a sample for every instant, none lost (a late tick
+    # passes over the samples queued behind it: run or passed over, each is accounted for)
+    t = s["timing"]
+    assert t["ticks"] + t["skipped"] == int(float(DURATION) * 1000) and t["lost_samples"] == 0
 
 
 @pytest.mark.parametrize("name", ["cylinder-pid-sine", "cylinder-dabsmc-sine"])
@@ -122,8 +124,9 @@ def test_a_cpu_hog_on_one_core_ends_the_run_cleanly_either_way(tmp_path):
         assert s["exit_reason"].startswith("safety stop: loop overrun: ticks"), s["exit_reason"]
     assert "position" not in s["exit_reason"]
     log = read_log(out)
-    assert len(log) == s["ticks"] and not log.truncated  # every tick run is in the log, in order
+    # every tick run is in the log, in order; the samples passed over (and any lost) are counted
+    assert len(log) + s["timing"]["skipped"] == s["ticks"] and not log.truncated
     t = log.columns["t"]
-    assert t[0] == 0.0 and (np.diff(t) > 0).all()  # (lost samples skip their ticks: gaps, counted)
+    assert t[0] == 0.0 and (np.diff(t) > 0).all()  # (skipped ticks are gaps)
     assert round(t[-1] * 1000) + 1 - len(t) == s["timing"]["skipped"]
     assert [e.kind for e in log.events][-1] == "stop"

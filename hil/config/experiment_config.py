@@ -66,8 +66,9 @@ class TimingConfig(Strict):
 
     Defaults suit a 1 kHz loop on a Linux laptop without special permissions: ticks paced by the
     board's samples when the driver can (else by the runtime's clock, with a 250 µs spin that
-    covers the ~100–200 µs p99 oversleep of ``time.sleep``), a run that stops cleanly (exit 4)
-    after 20 ticks in a row started more than a period late, GC frozen for the run, a 1 µs timer
+    covers the ~100–200 µs p99 oversleep of ``time.sleep``), a late tick that goes on to the newest
+    sample, a run that stops cleanly (exit 4) after 20 periods missed without two kept in a row
+    between them, GC frozen for the run, a 1 µs timer
     slack; no SCHED_FIFO, affinity or mlockall unless asked for (``docs/timing.md`` says how).
     """
 
@@ -79,12 +80,14 @@ class TimingConfig(Strict):
     spin_us: float = Field(250.0, ge=0.0, le=1e6, description="busy-wait margin before each deadline (µs, at most 1 s)")
     overrun_policy: OverrunPolicy = Field(
         "stop",
-        description="stop: end the run (outputs safe, exit 4) after max_consecutive_overruns late "
-        "ticks in a row; count: run late ticks, keep the schedule; skip: control the newest sample; "
-        "the missed ones still step the estimators and the controller (board pacing)",
+        description="skip: a late tick controls the newest sample (the ones passed over still step "
+        "the estimators and the controller) or the next deadline ahead; stop: skip, and end the run "
+        "(outputs safe, exit 4) after max_consecutive_overruns periods missed with no two kept in a "
+        "row between them; count: run every late tick, back to back, keeping the schedule",
     )
     max_consecutive_overruns: int = Field(
-        20, ge=1, le=10**9, description="consecutive overruns that end the run under policy 'stop'"
+        20, ge=1, le=10**9, description="policy 'stop': periods missed (late, passed over, or due while "
+        "the tick before still ran) with no two kept in a row between them that end the run"
     )
     lost_samples_budget: int = Field(
         50, ge=0, le=10**9, description="board pacing: samples the board's stream may lose (gaps in its sample "

@@ -20,7 +20,8 @@ Two figures are taken every tick, both in nanoseconds on the monotonic clock:
 
 An **overrun** is a tick that starts more than ``overrun_threshold_us`` late (default: one
 period, i.e. the next tick was already due); the policy of :class:`TimingConfig` decides what
-happens (``stop`` by default: the run ends cleanly after ``max_consecutive_overruns`` in a row).
+happens (``stop`` by default: a late tick goes on to the newest sample or the next deadline ahead,
+and the run ends cleanly after ``max_consecutive_overruns`` periods missed with no two kept in a row between them).
 A **compute overrun** (compute time above the period) is a diagnostic of real-time runs.
 
 The clocks keep the raw figures in lists and bin them into their histograms in the slack before
@@ -58,9 +59,12 @@ FOLD_EVERY = 256
 PENDING_MAX = 4096
 
 class OverrunError(SafetyError):
-    """The loop missed its schedule ``consecutive`` ticks in a row (policy ``stop``).
+    """The loop missed ``consecutive`` periods without keeping two in a row in between (policy
+    ``stop``).
 
-    ``first_tick``..``tick`` are the late ticks, ``late_us`` how late the last one started,
+    ``first_tick``..``tick`` span the periods missed (ticks that started late, the ones passed
+    over after them, ticks due while the one before was still running), ``late_us`` how late
+    the last one was,
     ``threshold_us`` and ``period_us`` the limits in force.
     """
 
@@ -73,9 +77,10 @@ class OverrunError(SafetyError):
         self.threshold_us = threshold_us
         self.period_us = period_us
         super().__init__(
-            f"loop overrun: ticks {self.first_tick}–{tick} ({consecutive} in a row) started more than "
-            f"{threshold_us:.0f} µs late (period {period_us:.0f} µs); the last started {late_us:.0f} µs "
-            f"late; the tick before it computed for {last_compute_us:.0f} µs"
+            f"loop overrun: ticks {self.first_tick}–{tick} missed {consecutive} periods ({period_us:.0f} µs) "
+            f"without two kept in a row between them: started more than {threshold_us:.0f} µs late, "
+            f"passed over for a newer sample, or due while the tick before was still running; the last "
+            f"was {late_us:.0f} µs late; the tick before it computed for {last_compute_us:.0f} µs"
         )
 
 
@@ -114,7 +119,11 @@ class Clock(abc.ABC):
         self._compute: list[int] = []  # compute times not binned yet (ns)
         self._board_send: list[int] = []  # board pacing: the board's send lateness, not binned yet (ns)
         self._board_part: int | None = None  # the current tick's board send lateness, when known (ns)
-        self._late_run_start = -1  # first tick of the current run of overruns
+        #: periods missed (from tick ``_missed_from``): late starts, the periods passed
+        #: over after them, and starts the tick before was still running at (a slow tick body)
+        self._missed_run = 0
+        self._missed_from = -1
+        self._kept_last = True
         self.arrival_ns = 0  # board pacing: when the current tick's sample arrived (0: not known)
         #: more statistics to bin in the slack before a tick (the loop's stage times)
         self.also_fold: Callable[[], None] | None = None
@@ -191,9 +200,9 @@ class Clock(abc.ABC):
         s = self.stats
         if late <= self.threshold_ns:
             s.consecutive_overruns = 0
+            self._kept(k, late, now, now - late)
             return False
         if s.consecutive_overruns == 0:
-            self._late_run_start = k
             s.overrun_runs += 1
             if self._board_part is not None and 2 * self._board_part > late:
                 s.overrun_runs_board += 1
@@ -202,11 +211,37 @@ class Clock(abc.ABC):
         s.max_consecutive_overruns = max(s.max_consecutive_overruns, s.consecutive_overruns)
         if late > s.worst_late_ns:
             s.worst_late_ns, s.worst_late_tick = late, k
-        if self.policy == "stop" and s.consecutive_overruns >= self.config.max_consecutive_overruns:
-            self._end_ns = now
-            raise OverrunError(k, s.consecutive_overruns, late / 1e3, self.threshold_ns / 1e3,
-                               self.period_ns / 1e3, self.last_compute_us, first_tick=self._late_run_start)
+        self._missed(1, k, late, now)
         return True
+
+    def _kept(self, k: int, late: int, now: int, instant: int) -> None:
+        """Tick k starts within the threshold. Unless the tick before was still running at its
+        instant (a tick body longer than the period), it keeps its period; two kept in a row end
+        a run of missed periods (one alone may be a deadline skipped to, with time to spare)."""
+        if self._busy_at(instant):
+            self._missed(1, k, late, now)
+            self._kept_last = False
+            return
+        if self._kept_last:
+            self._missed_run = 0
+        self._kept_last = True
+
+    def _busy_at(self, instant: int) -> bool:
+        """The tick before was still running at ``instant`` (ns): the loop is not keeping up,
+        even where each tick starts within the threshold (a tick body longer than the period)."""
+        return self._end_ns is not None and self._end_ns > instant
+
+    def _missed(self, n: int, k: int, late: int, now: int) -> None:
+        """``n`` more periods missed, up to tick k (``late`` ns late); under 'stop',
+        ``max_consecutive_overruns`` of them raise :class:`OverrunError`."""
+        if self._missed_run == 0:
+            self._missed_from = k - n + 1
+        self._missed_run += n
+        self._kept_last = False
+        if self.policy == "stop" and self._missed_run >= self.config.max_consecutive_overruns:
+            self._end_ns = now
+            raise OverrunError(k, self._missed_run, late / 1e3, self.threshold_ns / 1e3,
+                               self.period_ns / 1e3, self.last_compute_us, first_tick=self._missed_from)
 
     def _started(self, k: int, late: int, now: int) -> None:
         """Tick k starts ``late`` ns late (real time)."""
@@ -289,8 +324,9 @@ class BoardPacedClock(Clock):
     - ``count``: the late tick runs; the samples that queued meanwhile run next, back to back.
     - ``skip``: a late tick jumps to the newest sample already queued; the older ones are not
       controlled, but still pass through :attr:`on_skipped` (the loop's estimators and controller).
-    - ``stop`` (default): like count, but ``max_consecutive_overruns`` in a row raise
-      :class:`OverrunError`.
+    - ``stop`` (default): like skip, but ``max_consecutive_overruns`` periods missed, with no two
+      kept in a row between them (late starts, the samples passed over after them, samples due
+      while the tick before was still running) raise :class:`OverrunError`.
 
     ``timeout_s`` is the longest wait for a sample before the link counts as lost.
     """
@@ -321,11 +357,15 @@ class BoardPacedClock(Clock):
         late = now - sample.sampled_ns if sample.sampled_ns is not None else 0
         self._book_send(sample)
         self._count_lost(sample.tick - self.next_tick, sample.tick, now)
-        if self._overrun(sample.tick, late, now) and self.policy == "skip" and self.driver.pending():
+        if self._overrun(sample.tick, late, now) and self.policy != "count" and self.driver.pending():
             sample = self._skip_to_newest(sample, limit)
             now = self._now()
             late = now - sample.sampled_ns if sample.sampled_ns is not None else 0
             self._book_send(sample)
+            if late > self.threshold_ns:
+                self._missed(1, sample.tick, late, now)  # the newest is not served in time either
+            else:
+                self._kept(sample.tick, late, now, sample.sampled_ns or now)
         k = sample.tick
         self.stats.skipped += max(k - self.next_tick, 0)
         if limit is not None and k >= limit:
@@ -352,7 +392,11 @@ class BoardPacedClock(Clock):
         the loop's estimators (regressions over the last n samples, taken one period apart) and
         the controller's states (integrals, observers, stepped by one period per sample) still
         see it, as they would have under 'count'."""
+        first = prev = sample.tick  # the late one: :meth:`_overrun` has counted it missed
         while self.driver.pending() and (limit is None or sample.tick + 1 < limit):
+            if sample.tick != first:  # this one, and any lost before it, missed their periods too
+                now = self._now()
+                self._missed(sample.tick - prev, sample.tick, now - (sample.sampled_ns or now), now)
             if self.on_skipped is not None:
                 self.on_skipped(sample.tick, sample)
             prev = sample.tick
@@ -388,7 +432,9 @@ class RealtimeClock(Clock):
     - ``skip``: the late tick is not run; k jumps to the first deadline still ahead and the
       dropped indices are counted in ``skipped``. k keeps meaning t_k = t0 + k·T, so experiment
       time stays wall time but k has gaps. Every tick that runs started within the threshold.
-    - ``stop``: like count, but ``max_consecutive_overruns`` in a row raise :class:`OverrunError`.
+    - ``stop`` (default): like skip, but ``max_consecutive_overruns`` periods missed, with no two
+      kept in a row between them (late starts, the deadlines passed over after them, deadlines
+      due while the tick before was still running) raise :class:`OverrunError`.
 
     ``sleep`` takes seconds (``time.sleep``); both it and ``now_ns`` are injected in tests.
     """
@@ -418,7 +464,7 @@ class RealtimeClock(Clock):
                 now = now_ns()
             now = sleep_then_spin(deadline, self._spin_ns, now, now_ns=now_ns, sleep=self._sleep)
             late = now - deadline
-            if not self._overrun(k, late, now) or self.policy != "skip":
+            if not self._overrun(k, late, now) or self.policy == "count":
                 break
             ahead = (now - self.t0_ns) // self.period_ns + 1
             if limit is not None and ahead >= limit:
@@ -426,6 +472,8 @@ class RealtimeClock(Clock):
                 self.next_tick = ahead
                 return ahead
             s.skipped += ahead - k
+            if ahead - k > 1:  # the deadlines passed over after the late one
+                self._missed(ahead - k - 1, ahead - 1, now - (self.t0_ns + (ahead - 1) * self.period_ns), now)
             k = ahead
         self._started(k, late, now)
         return k

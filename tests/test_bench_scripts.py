@@ -27,5 +27,5 @@ def test_timing_bench_clock_variants_print_and_write_their_figures(tmp_path, cap
     assert [r["variant"] for r in results] == ["default", "sleep-only"]
     for r in results:
         summary = r["loop"]["summary"]
-        assert summary["ticks"] == 50
+        assert summary["ticks"] + summary["skipped"] == 50  # a late tick goes on to the next deadline
         assert summary["period_error_us"]["p50"] >= 0.0

@@ -299,6 +299,17 @@ def test_an_exhausted_error_budget_stops_cleanly_with_the_counts():
     assert st["crc_errors"] > 0
 
 
+def _inject(link, data: bytes) -> None:
+    """Append to the board's outgoing bytes from this thread. The pty's thread may be inside
+    ``os.write`` on them (the buffer is exported and cannot grow then): try again after it."""
+    while True:
+        try:
+            link.tx += data
+            return
+        except BufferError:
+            time.sleep(0)
+
+
 def test_a_burst_of_garbage_each_way_mid_run():
     cmds = commands(400)
     rnd = random.Random(7)
@@ -309,7 +320,7 @@ def test_a_burst_of_garbage_each_way_mid_run():
         got = [bits(drv.read())]
         for k, c in enumerate(cmds):
             if k == 150:
-                pty.link.tx += burst  # towards the host
+                _inject(pty.link, burst)  # towards the host
             if k == 250:
                 drv._port.write(burst)  # towards the board
             drv.write(c)

@@ -727,17 +727,23 @@ def _sample_clock(server: _Router, stop: _StopFlag, poll_ms: int, period: int, n
         _take_held(server, period, now_ns)
 
 
-def _take_held(server: _Router, period: int, now_ns) -> None:
+def _take_held(server: _Router, period: int, now_ns, first: bytes | None = None) -> None:
     """No write came for the latest sample by the next instant: integrate the period with the
-    outputs held and push the sample, and every later one already due (counted late)."""
+    outputs held, and every later one already due (counted late), then push their samples
+    (after ``first``, a sample not pushed yet) together: a host that finds the first of them late
+    finds the rest queued behind it and can go on to the newest, where samples pushed one by one
+    as each is integrated would each find it waiting, and each be late."""
     service = server.service
     behind = (now_ns() - service.epoch_ns) // period - service.board.tick
     if behind > 1:
         service.late_ticks += behind - 1
+    messages = [] if first is None else [first]
     for _ in range(max(behind, 1)):
         service.board.step()
         service.board.check_watchdog()
-        server.push_sample()
+        messages.append(service.sample_message())
+    for message in messages:
+        server.push_sample(message)
 
 
 def _early_period(server: _Router, period: int, now_ns) -> None:
@@ -759,6 +765,11 @@ def _early_period(server: _Router, period: int, now_ns) -> None:
         return
     if service.written:
         service._step_ahead()
+        if now_ns() >= service.epoch_ns + (k + 2) * period:
+            # this process was held past instant k+2: the host cannot answer sample k+1 before
+            # it, so the periods due are taken with the outputs held and go out with k+1
+            _take_held(server, period, now_ns, first=service.take_ahead())
+            return
         server.serve_until(0)  # pushes it
         return
     server.serve_until(service.epoch_ns + (k + 1) * period)  # a write now integrates on arrival

@@ -109,3 +109,48 @@ def test_reset_and_bye_drop_a_sample_held_back():
     assert svc.ahead is not None
     svc.handle(request("bye"))
     assert svc.ahead is None and not svc.running and svc.published_tick == svc.board.tick
+
+
+class _Router:
+    """The sample clock's view of the server, on a scripted clock: requests were all served,
+    ``push_sample`` records what goes out and when; ``write_at`` is when the host's write for the
+    latest sample comes (it is noted, as the sample clock's deferral notes it)."""
+
+    def __init__(self, svc: BoardService, now: int, write: tuple[int, float] | None) -> None:
+        self.service, self.now, self.write, self.pushed = svc, now, write, []
+
+    def serve_until(self, deadline_ns: int, coarse: bool = False) -> None:
+        if self.write is not None:
+            tick, volts = self.write
+            self.service.handle(request("write", tick=tick, outputs={OUT: volts}, ack=False))
+            self.write = None
+        if self.service.early and self.service.ahead is not None:
+            self.push_sample(self.service.take_ahead())
+
+    def push_sample(self, message: bytes | None = None) -> None:
+        self.pushed.append((self.now, unpack_sample(message or self.service.sample_message())))
+
+
+def test_a_held_up_emulator_pushes_the_samples_due_together_the_first_with_the_hosts_write():
+    """Early streaming: the emulator's process wakes 3.5 ms after sample 10's instant (held up by
+    the machine). The host's write for sample 10 came in time, so period 10 integrates with it;
+    the host cannot answer sample 11 before instant 12, so periods 11-13 integrate with the
+    outputs held, and samples 11-13 go out in one go: a host that finds 11 late finds the rest
+    queued behind it (hil.runtime.clocks goes on to the newest). The bits are lockstep's."""
+    from rigsim.server import _early_period
+
+    period = 1_000_000
+    svc = service("realtime")
+    assert svc.handle(request("start", stream=True))["ok"]
+    svc.early, svc.epoch_ns = True, 0
+    for k in range(10):
+        svc.handle(request("write", tick=k, outputs={OUT: command(k)}, ack=False))
+        svc.take_ahead()
+    assert svc.board.tick == 10
+    wake = 13 * period + 500_000
+    router = _Router(svc, wake, write=(10, 7.5))
+    _early_period(router, period, lambda: wake)
+    assert [s["tick"] for _, s in router.pushed] == [11, 12, 13]  # in one call: together
+    assert svc.late_ticks == 1 and svc.board.tick == 13
+    outputs = [command(k) for k in range(10)] + [7.5] * 4
+    assert [s for _, s in router.pushed] == lockstep_samples(13, lambda k: outputs[k])[10:]  # samples 11-13

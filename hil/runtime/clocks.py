@@ -20,8 +20,9 @@ Two figures are taken every tick, both in nanoseconds on the monotonic clock:
 
 An **overrun** is a tick that starts more than ``overrun_threshold_us`` late (default: one
 period, i.e. the next tick was already due); the policy of :class:`TimingConfig` decides what
-happens (``stop`` by default: a late tick goes on to the newest sample or the next deadline ahead,
-and the run ends cleanly after ``max_consecutive_overruns`` periods missed with no two kept in a row between them).
+happens (``stop`` by default: a late tick goes on to the newest sample or the next deadline
+ahead, and the run ends cleanly after ``max_consecutive_overruns`` periods missed with no two
+kept in a row between them).
 A **compute overrun** (compute time above the period) is a diagnostic of real-time runs.
 
 The clocks keep the raw figures in lists and bin them into their histograms in the slack before
@@ -127,7 +128,7 @@ class Clock(abc.ABC):
         self.arrival_ns = 0  # board pacing: when the current tick's sample arrived (0: not known)
         #: more statistics to bin in the slack before a tick (the loop's stage times)
         self.also_fold: Callable[[], None] | None = None
-        #: board pacing, policy 'skip': called with (k, sample) for each sample passed over, so
+        #: board pacing, policies 'skip' and 'stop': called with (k, sample) for each sample passed over, so
         #: the loop can keep its estimators and controller on the board's sample clock
         self.on_skipped: Callable[[int, object], None] | None = None
 
@@ -387,7 +388,7 @@ class BoardPacedClock(Clock):
                             f"the last gap was before sample {tick}", endpoint=self.driver.endpoint)
 
     def _skip_to_newest(self, sample, limit: int | None):
-        """Policy 'skip': pass over the queued samples to the newest one and return it. Each one
+        """Policies 'skip' and 'stop': pass over the queued samples to the newest one and return it. Each one
         passed over goes to :attr:`on_skipped` first, oldest first: its control is not run, but
         the loop's estimators (regressions over the last n samples, taken one period apart) and
         the controller's states (integrals, observers, stepped by one period per sample) still

@@ -127,6 +127,7 @@ def test_a_cpu_hog_on_one_core_ends_the_run_cleanly_either_way(tmp_path):
     # every tick run is in the log, in order; the samples passed over (and any lost) are counted
     assert len(log) + s["timing"]["skipped"] == s["ticks"] and not log.truncated
     t = log.columns["t"]
-    assert t[0] == 0.0 and (np.diff(t) > 0).all()  # (skipped ticks are gaps)
+    # in order; the ticks passed over are gaps (tick 0 too, when the hog held the loop past it)
+    assert (np.diff(t) > 0).all() and round(t[0] * 1000) <= s["timing"]["skipped"]
     assert round(t[-1] * 1000) + 1 - len(t) == s["timing"]["skipped"]
     assert [e.kind for e in log.events][-1] == "stop"

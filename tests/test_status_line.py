@@ -68,3 +68,13 @@ def test_not_on_a_terminal_no_live_line(tmp_path):
     r = subprocess.run([sys.executable, "-m", "hil", "run", str(CONFIG), "--duration", "1", "--endpoint", "inproc://",
                         "--out", str(tmp_path / "run")], capture_output=True, text=True, env=env, timeout=120)
     assert r.returncode == 0 and "\r" not in r.stderr and "hil: tick" not in r.stderr
+
+
+def test_the_closing_line_says_how_many_ticks_were_skipped_and_lost():
+    from hil.cli.run import format_summary
+
+    timing = {"period_error_us": {"p99": 150.2, "max": 1166.0}, "overruns": 11, "realtime_factor": 1.0}
+    base = {"name": "rt", "exit_reason": "completed", "ticks": 10_000, "metrics": {}}
+    line = format_summary({**base, "timing": {**timing, "skipped": 26, "lost_samples": 2}})
+    assert "overruns 11; 26 ticks skipped (2 lost); 1.0x real time" in line
+    assert "skipped" not in format_summary({**base, "timing": {**timing, "skipped": 0}})

@@ -67,6 +67,8 @@ def format_summary(s: dict) -> str:
     if t.get("period_error_us"):
         pe = t["period_error_us"]
         parts.append(f"period error p99 {pe['p99']:.0f} us, max {pe['max']:.0f} us, overruns {t.get('overruns', 0)}")
+        if t.get("skipped"):  # samples passed over after late ticks, and lost ones: not controlled
+            parts.append(f"{t['skipped']} ticks skipped ({t.get('lost_samples') or 0} lost)")
     if t.get("realtime_factor"):
         parts.append(f"{t['realtime_factor']:.1f}x real time")
     return "; ".join(parts)

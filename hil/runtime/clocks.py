@@ -78,8 +78,9 @@ class OverrunError(SafetyError):
         self.threshold_us = threshold_us
         self.period_us = period_us
         super().__init__(
-            f"loop overrun: ticks {self.first_tick}–{tick} missed {consecutive} periods ({period_us:.0f} µs) "
-            f"without two kept in a row between them: started more than {threshold_us:.0f} µs late, "
+            f"loop overrun: ticks {self.first_tick}–{tick} missed {consecutive} periods "
+            f"({period_us:.0f} µs) without two kept in a row between them: started more than "
+            f"{threshold_us:.0f} µs late, "
             f"passed over for a newer sample, or due while the tick before was still running; the last "
             f"was {late_us:.0f} µs late; the tick before it computed for {last_compute_us:.0f} µs"
         )
@@ -128,8 +129,8 @@ class Clock(abc.ABC):
         self.arrival_ns = 0  # board pacing: when the current tick's sample arrived (0: not known)
         #: more statistics to bin in the slack before a tick (the loop's stage times)
         self.also_fold: Callable[[], None] | None = None
-        #: board pacing, policies 'skip' and 'stop': called with (k, sample) for each sample passed over, so
-        #: the loop can keep its estimators and controller on the board's sample clock
+        #: board pacing, policies 'skip' and 'stop': called with (k, sample) for each sample
+        #: passed over, so the loop keeps its estimators and controller on the board's clock
         self.on_skipped: Callable[[int, object], None] | None = None
 
     def start(self) -> None:
@@ -201,7 +202,7 @@ class Clock(abc.ABC):
         s = self.stats
         if late <= self.threshold_ns:
             s.consecutive_overruns = 0
-            self._kept(k, late, now, now - late)
+            self._kept_or_missed(k, late, now, now - late)
             return False
         if s.consecutive_overruns == 0:
             s.overrun_runs += 1
@@ -212,25 +213,20 @@ class Clock(abc.ABC):
         s.max_consecutive_overruns = max(s.max_consecutive_overruns, s.consecutive_overruns)
         if late > s.worst_late_ns:
             s.worst_late_ns, s.worst_late_tick = late, k
-        self._missed(1, k, late, now)
+        self._kept_or_missed(k, late, now, now - late)
         return True
 
-    def _kept(self, k: int, late: int, now: int, instant: int) -> None:
-        """Tick k starts within the threshold. Unless the tick before was still running at its
-        instant (a tick body longer than the period), it keeps its period; two kept in a row end
-        a run of missed periods (one alone may be a deadline skipped to, with time to spare)."""
-        if self._busy_at(instant):
+    def _kept_or_missed(self, k: int, late: int, now: int, instant: int) -> None:
+        """Tick k, due at ``instant``, starts ``late`` ns late. It misses its period when later
+        than the threshold or when the tick before was still running at its instant (a tick body
+        longer than the period); otherwise it keeps it, and two kept in a row end a run of missed
+        periods (one alone may be a deadline skipped to, with time to spare)."""
+        if late > self.threshold_ns or (self._end_ns is not None and self._end_ns > instant):
             self._missed(1, k, late, now)
-            self._kept_last = False
             return
         if self._kept_last:
             self._missed_run = 0
         self._kept_last = True
-
-    def _busy_at(self, instant: int) -> bool:
-        """The tick before was still running at ``instant`` (ns): the loop is not keeping up,
-        even where each tick starts within the threshold (a tick body longer than the period)."""
-        return self._end_ns is not None and self._end_ns > instant
 
     def _missed(self, n: int, k: int, late: int, now: int) -> None:
         """``n`` more periods missed, up to tick k (``late`` ns late); under 'stop',
@@ -363,10 +359,7 @@ class BoardPacedClock(Clock):
             now = self._now()
             late = now - sample.sampled_ns if sample.sampled_ns is not None else 0
             self._book_send(sample)
-            if late > self.threshold_ns:
-                self._missed(1, sample.tick, late, now)  # the newest is not served in time either
-            else:
-                self._kept(sample.tick, late, now, sample.sampled_ns or now)
+            self._kept_or_missed(sample.tick, late, now, sample.sampled_ns or now)
         k = sample.tick
         self.stats.skipped += max(k - self.next_tick, 0)
         if limit is not None and k >= limit:
@@ -388,8 +381,8 @@ class BoardPacedClock(Clock):
                             f"the last gap was before sample {tick}", endpoint=self.driver.endpoint)
 
     def _skip_to_newest(self, sample, limit: int | None):
-        """Policies 'skip' and 'stop': pass over the queued samples to the newest one and return it. Each one
-        passed over goes to :attr:`on_skipped` first, oldest first: its control is not run, but
+        """Policies 'skip' and 'stop': pass over the queued samples to the newest one and return
+        it. Each one passed over goes to :attr:`on_skipped` first, oldest first: its control is not run, but
         the loop's estimators (regressions over the last n samples, taken one period apart) and
         the controller's states (integrals, observers, stepped by one period per sample) still
         see it, as they would have under 'count'."""

@@ -104,13 +104,9 @@ class Loop:
         c1 = now()
         meas = self.chain.measure(sample, t)
         c2 = now()
-        ref = self.reference.at(self.reference_time(k))
-        if self._paused_at is not None:  # a held reference does not move: its derivatives are zero
-            ref = Reference(ref.x, 0.0, 0.0, 0.0)
+        ref = self._reference(k)
         c3 = now()
-        u = self.controller.update(meas, ref)
-        u_sat = u if not (u > self.u_max or u < -self.u_max) else math.copysign(self.u_max, u)
-        self.controller.saturated(u_sat)
+        u, u_sat = self._control(meas, ref)
         c4 = now()
         outputs = self.actuation.outputs(k, u_sat)
         c5 = now()
@@ -126,17 +122,26 @@ class Loop:
         c9 = now()
         self.stage_times.add((self.clock.arrival_ns or c0, c0, c1, c2, c3, c4, c5, c6, c7, c8, c9))
 
-    def pass_over(self, k: int, sample) -> None:
-        """Sample ``k``, which the clock passes over (policy 'skip', after a stall): it goes
-        through the signal chain, the safety limits and the controller, so the regressions, the
-        integrals and the observers keep one step per board sample, but nothing is actuated,
-        written or logged for it, and it is not counted as a tick run."""
-        meas = self.chain.measure(sample, k * self.dt)
+    def _reference(self, k: int) -> Reference:
         ref = self.reference.at(self.reference_time(k))
-        if self._paused_at is not None:
+        if self._paused_at is not None:  # a held reference does not move: its derivatives are zero
             ref = Reference(ref.x, 0.0, 0.0, 0.0)
+        return ref
+
+    def _control(self, meas, ref: Reference) -> tuple[float, float]:
+        """The law's output (V) and the same saturated at ±u_max, which the law is told of."""
         u = self.controller.update(meas, ref)
-        self.controller.saturated(u if not (u > self.u_max or u < -self.u_max) else math.copysign(self.u_max, u))
+        u_sat = u if not (u > self.u_max or u < -self.u_max) else math.copysign(self.u_max, u)
+        self.controller.saturated(u_sat)
+        return u, u_sat
+
+    def pass_over(self, k: int, sample) -> None:
+        """Sample ``k``, which the clock passes over (policies 'skip' and 'stop', after a
+        stall): it goes through the signal chain, the safety limits and the controller, so the
+        regressions, the integrals and the observers keep one step per board sample, but nothing
+        is actuated, written or logged for it, and it is not counted as a tick run."""
+        meas = self.chain.measure(sample, k * self.dt)
+        u, _ = self._control(meas, self._reference(k))
         self.limits.check(k, meas.x, meas.p1, meas.p2, u)
 
     def warm_up(self, sample, rounds: int = 3) -> None:
@@ -146,9 +151,7 @@ class Loop:
         for _ in range(rounds):
             meas = self.chain.measure(sample, 0.0)
             ref = self.reference.at(0.0)
-            u = self.controller.update(meas, ref)
-            u_sat = u if not (u > self.u_max or u < -self.u_max) else math.copysign(self.u_max, u)
-            self.controller.saturated(u_sat)
+            u, u_sat = self._control(meas, ref)
             self.actuation.outputs(0, u_sat)
             try:
                 self.limits.check(0, meas.x, meas.p1, meas.p2, u)

@@ -11,6 +11,7 @@ import gc
 import os
 import resource
 import sys
+import time
 
 import pytest
 
@@ -197,6 +198,13 @@ def test_a_drivers_io_threads_get_the_loops_priority_and_lose_it_after():
         sock = ctx.socket(zmq.DEALER)
     try:
         assert started and not set(started) & set(others)
+        # libzmq's new threads set their own scheduling (to what they read of it) and then their
+        # name, once they run: under load that can come after apply() below and undo restore().
+        # Wait for both names (the context's reaper and its one I/O thread) before going on
+        deadline = time.monotonic() + 10
+        while (sum(_thread_name(tid).startswith("ZMQbg") for tid in started) < 2
+               and time.monotonic() < deadline):
+            time.sleep(0.005)
         # what each had before (a thread another part of this process started meanwhile is in
         # `started` too, with whatever policy it inherited): restore() puts back exactly that
         before = {tid: os.sched_getscheduler(tid) for tid in started}
